@@ -1,0 +1,71 @@
+"""Guidance and control parameters: the `[guidance]` table of a scenario.
+
+Defaults are tuned for the project UAV (``autoland_uav``); the c172p scenarios
+set their own speeds and heights.  Gains are named ``<loop>_<term>_<output>_per_<input>``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sim.params import param
+
+
+@dataclass(frozen=True)
+class GuidanceParams:
+    """Approach, flare, touchdown and rollout: speeds, geometry, gains and limits."""
+
+    # --- approach geometry and speeds --------------------------------------------------------------
+    approach_airspeed_mps: float = param(17.0, unit="m/s", lo=5.0, hi=100.0, doc="airspeed held on final")
+    glide_slope_deg: float = param(6.0, unit="deg", lo=1.0, hi=15.0, doc="glide path angle")
+    aim_point_m: float = param(30.0, unit="m", lo=0.0, hi=2000.0,
+                               doc="where the glide path meets the runway, beyond the threshold")
+    flaps_norm: float = param(1.0, unit="", lo=0.0, hi=1.0, doc="flap setting on final")
+    max_bank_deg: float = param(25.0, unit="deg", lo=5.0, hi=45.0, doc="bank limit")
+    max_pitch_deg: float = param(15.0, unit="deg", lo=5.0, hi=30.0, doc="pitch command limit (both signs)")
+    course_inf_deg: float = param(40.0, unit="deg", lo=5.0, hi=90.0,
+                                  doc="intercept course far from the centreline (Beard & McLain chi_inf)")
+    path_k_per_m: float = param(0.03, unit="1/m", lo=0.0001, hi=1.0,
+                                doc="how sharply the intercept course turns in near the centreline")
+    # --- outer loops -------------------------------------------------------------------------------
+    course_kp_rad_per_rad: float = param(1.6, unit="rad/rad", lo=0.0, hi=10.0, doc="bank command per course error")
+    course_ki_rad_per_rad_s: float = param(0.05, unit="rad/(rad s)", lo=0.0, hi=5.0, doc="integral of course error")
+    height_kp_mps_per_m: float = param(0.35, unit="1/s", lo=0.0, hi=5.0,
+                                       doc="sink-rate correction per metre below/above the glide path")
+    sink_kp_rad_per_mps: float = param(0.06, unit="rad/(m/s)", lo=0.0, hi=1.0, doc="pitch command per sink-rate error")
+    sink_ki_rad_per_m: float = param(0.04, unit="rad/m", lo=0.0, hi=1.0, doc="integral of sink-rate error")
+    airspeed_kp_norm_per_mps: float = param(0.08, unit="1/(m/s)", lo=0.0, hi=2.0, doc="throttle per airspeed error")
+    airspeed_ki_norm_per_m: float = param(0.04, unit="1/m", lo=0.0, hi=2.0, doc="integral of airspeed error")
+    throttle_trim_norm: float = param(0.35, unit="", lo=0.0, hi=1.0, doc="throttle feed-forward on final")
+    # --- inner loops -------------------------------------------------------------------------------
+    pitch_kp_norm_per_rad: float = param(1.6, unit="1/rad", lo=0.0, hi=20.0, doc="elevator per pitch error")
+    pitch_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="elevator per pitch rate")
+    pitch_ki_norm_per_rad_s: float = param(0.8, unit="1/(rad s)", lo=0.0, hi=20.0, doc="integral of pitch error")
+    roll_kp_norm_per_rad: float = param(1.0, unit="1/rad", lo=0.0, hi=20.0, doc="aileron per bank error")
+    roll_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="aileron per roll rate")
+    yaw_damper_norm_per_radps: float = param(0.4, unit="s/rad", lo=0.0, hi=5.0, doc="rudder per washed-out yaw rate")
+    yaw_damper_washout_s: float = param(1.0, unit="s", lo=0.05, hi=20.0, doc="yaw damper washout time constant")
+    # --- flare and touchdown -----------------------------------------------------------------------
+    flare_height_m: float = param(3.0, unit="m", lo=0.3, hi=30.0, doc="wheel height above the runway where the flare starts")
+    touchdown_sink_mps: float = param(0.35, unit="m/s", lo=0.0, hi=3.0, doc="sink rate aimed for at touchdown")
+    flare_throttle_s: float = param(1.5, unit="s", lo=0.1, hi=10.0, doc="time over which the throttle is retarded in the flare")
+    decrab_height_m: float = param(1.2, unit="m", lo=0.0, hi=10.0,
+                                   doc="wheel height below which the crab is taken out with rudder")
+    decrab_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="rudder per heading error in the decrab")
+    drift_kp_rad_per_mps: float = param(0.08, unit="rad/(m/s)", lo=0.0, hi=2.0,
+                                        doc="bank into wind per m/s of lateral drift, below the decrab height")
+    # --- rollout -----------------------------------------------------------------------------------
+    derotate_pitch_rate_dps: float = param(3.0, unit="deg/s", lo=0.1, hi=30.0, doc="nose lowering rate after touchdown")
+    steer_kp_norm_per_m: float = param(0.08, unit="1/m", lo=0.0, hi=5.0, doc="nose-wheel steering per metre off centreline")
+    steer_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="nose-wheel steering per heading error")
+    brake_norm: float = param(0.7, unit="", lo=0.0, hi=1.0, doc="brake pressure on the rollout")
+    brake_delay_s: float = param(1.0, unit="s", lo=0.0, hi=10.0, doc="delay from main-gear touchdown to braking")
+    stop_speed_mps: float = param(0.3, unit="m/s", lo=0.01, hi=5.0, doc="groundspeed below which the aircraft has stopped")
+    # --- go-around -------------------------------------------------------------------------------
+    decision_height_m: float = param(15.0, unit="m", lo=0.0, hi=300.0,
+                                     doc="below this height an unstable approach triggers a go-around")
+    max_height_error_m: float = param(6.0, unit="m", lo=0.1, hi=200.0,
+                                      doc="largest glide-path error tolerated below the decision height")
+    max_lateral_error_m: float = param(6.0, unit="m", lo=0.1, hi=500.0,
+                                       doc="largest centreline error tolerated below the decision height")
+    go_around_climb_m: float = param(30.0, unit="m", lo=5.0, hi=500.0,
+                                     doc="height gained in the go-around before the run ends as go_around")

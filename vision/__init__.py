@@ -1,0 +1,1 @@
+"""Vision: the shared camera model, the marker layout and (later) detection and pose."""
