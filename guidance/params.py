@@ -31,21 +31,21 @@ class GuidanceParams:
     course_ki_rad_per_rad_s: float = param(0.05, unit="rad/(rad s)", lo=0.0, hi=5.0, doc="integral of course error")
     height_kp_mps_per_m: float = param(0.35, unit="1/s", lo=0.0, hi=5.0,
                                        doc="sink-rate correction per metre below/above the glide path")
-    sink_kp_rad_per_mps: float = param(0.06, unit="rad/(m/s)", lo=0.0, hi=1.0, doc="pitch command per sink-rate error")
+    sink_kp_rad_per_mps: float = param(0.15, unit="rad/(m/s)", lo=0.0, hi=1.0, doc="pitch command per sink-rate error")
     sink_ki_rad_per_m: float = param(0.04, unit="rad/m", lo=0.0, hi=1.0, doc="integral of sink-rate error")
     airspeed_kp_norm_per_mps: float = param(0.08, unit="1/(m/s)", lo=0.0, hi=2.0, doc="throttle per airspeed error")
     airspeed_ki_norm_per_m: float = param(0.04, unit="1/m", lo=0.0, hi=2.0, doc="integral of airspeed error")
     throttle_trim_norm: float = param(0.35, unit="", lo=0.0, hi=1.0, doc="throttle feed-forward on final")
     # --- inner loops -------------------------------------------------------------------------------
-    pitch_kp_norm_per_rad: float = param(1.6, unit="1/rad", lo=0.0, hi=20.0, doc="elevator per pitch error")
+    pitch_kp_norm_per_rad: float = param(5.0, unit="1/rad", lo=0.0, hi=20.0, doc="elevator per pitch error")
     pitch_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="elevator per pitch rate")
-    pitch_ki_norm_per_rad_s: float = param(0.8, unit="1/(rad s)", lo=0.0, hi=20.0, doc="integral of pitch error")
+    pitch_ki_norm_per_rad_s: float = param(3.0, unit="1/(rad s)", lo=0.0, hi=20.0, doc="integral of pitch error")
     roll_kp_norm_per_rad: float = param(1.0, unit="1/rad", lo=0.0, hi=20.0, doc="aileron per bank error")
     roll_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="aileron per roll rate")
     yaw_damper_norm_per_radps: float = param(0.4, unit="s/rad", lo=0.0, hi=5.0, doc="rudder per washed-out yaw rate")
     yaw_damper_washout_s: float = param(1.0, unit="s", lo=0.05, hi=20.0, doc="yaw damper washout time constant")
     # --- flare and touchdown -----------------------------------------------------------------------
-    flare_height_m: float = param(3.0, unit="m", lo=0.3, hi=30.0, doc="wheel height above the runway where the flare starts")
+    flare_height_m: float = param(5.0, unit="m", lo=0.3, hi=30.0, doc="wheel height above the runway where the flare starts")
     touchdown_sink_mps: float = param(0.35, unit="m/s", lo=0.0, hi=3.0, doc="sink rate aimed for at touchdown")
     flare_throttle_s: float = param(1.5, unit="s", lo=0.1, hi=10.0, doc="time over which the throttle is retarded in the flare")
     decrab_height_m: float = param(1.2, unit="m", lo=0.0, hi=10.0,

@@ -63,7 +63,8 @@ class AircraftState:
     wind_runway_mps: Vec3           # total wind (steady + gust + turbulence) in the runway frame, m/s (velocity of the air)
     gear_names: tuple[str, ...]     # names of the landing-gear contact points
     weight_on_wheels: tuple[bool, ...]  # per gear, True while the tyre touches the ground
-    gear_force_N: tuple[float, ...]     # per gear, compression (normal) force, N
+    gear_force_body_N: tuple[float, ...]  # per gear, force along body -z (up when level), N
+    structure_contact: bool         # any non-gear part (wingtip, tail, propeller, belly) touches the ground
     elevator_pos_rad: float         # surface deflection, rad (+ = trailing edge down)
     aileron_pos_rad: float          # rad (+ = rolls right)
     rudder_pos_rad: float           # rad (+ = trailing edge left, yaws nose left)

@@ -1,0 +1,361 @@
+"""The only adapter to JSBSim: initial conditions, stepping, state and controls in SI units.
+
+Every JSBSim property string of the project lives in this module.  Outside it,
+the aircraft is an :class:`sim.messages.AircraftState` coming out and a
+:class:`sim.messages.ControlCommand` going in.
+
+Runway frame: origin at the threshold centre, x along the landing direction, y
+to the right, z down.  Horizontal coordinates are those of the WGS-84 local
+tangent plane at the threshold, rotated by the runway heading; z is minus the
+geodetic height above the runway elevation, so that z = -h_agl over JSBSim's
+(ellipsoidal) ground at the runway elevation.
+"""
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+from sim.messages import AircraftState, ControlCommand, frozen_array
+
+FT_TO_M = 0.3048
+LBF_TO_N = 4.4482216152605
+SLUG_TO_KG = 14.593902937
+IN_TO_M = 0.0254
+MPS_TO_FPS = 1.0 / FT_TO_M
+
+PROJECT_ROOT = Path(__file__).resolve().parent / "jsbsim"
+
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """Where a model's files are and the few properties that differ between models."""
+
+    root: Path | None               # directory holding aircraft/ and engine/; None = JSBSim's own data
+    aileron_pos_property: str       # the surface position reported as aileron_pos_rad
+    flap_full_deg: float            # flap deflection at flap-cmd-norm = 1
+    # JSBSim's trim cannot trim throttle with a brushless motor: its steady-state
+    # loop does not refresh FCS-tied engine inputs (JSBSim issue #1440), so such
+    # models start untrimmed at ic_alpha_deg and the autopilot settles them.
+    jsbsim_trim: bool
+    ic_alpha_deg: float             # angle of attack set at the start when not trimmed
+
+
+MODELS: dict[str, ModelInfo] = {
+    "autoland_uav": ModelInfo(root=PROJECT_ROOT, aileron_pos_property="fcs/aileron-pos-rad", flap_full_deg=30.0,
+                              jsbsim_trim=False, ic_alpha_deg=4.0),
+    "c172p": ModelInfo(root=None, aileron_pos_property="fcs/left-aileron-pos-rad", flap_full_deg=30.0,
+                       jsbsim_trim=True, ic_alpha_deg=4.0),
+}
+
+# MIL-F-8785C low-altitude turbulence: wind speed at 20 ft (kt) for light,
+# moderate and severe turbulence, and JSBSim's probability-of-exceedance index
+# (3: 1e-2, 4: 1e-3, 6: 1e-5) for the high-altitude part of the model.
+TURBULENCE_MILSPEC = {"light": (15.0, 3), "moderate": (30.0, 4), "severe": (45.0, 6)}
+TURB_TYPE_MILSPEC = 3  # JSBSim FGWinds::ttMilspec (Dryden spectra)
+KT_TO_FPS = 1.6878098571
+
+# WGS-84 ellipsoid.
+WGS84_A_M = 6378137.0
+WGS84_E2 = 6.69437999014e-3
+
+
+class AircraftError(RuntimeError):
+    """The flight model could not be set up; the message says what to change."""
+
+
+def geodetic_to_ecef(lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:
+    n = WGS84_A_M / math.sqrt(1.0 - WGS84_E2 * math.sin(lat_rad) ** 2)
+    return np.array([(n + h_m) * math.cos(lat_rad) * math.cos(lon_rad),
+                     (n + h_m) * math.cos(lat_rad) * math.sin(lon_rad),
+                     (n * (1.0 - WGS84_E2) + h_m) * math.sin(lat_rad)])
+
+
+@dataclass(frozen=True)
+class RunwayFrame:
+    """Conversion between the runway frame and geodetic coordinates."""
+
+    lat_rad: float
+    lon_rad: float
+    elevation_m: float
+    heading_rad: float
+
+    @classmethod
+    def from_params(cls, runway) -> "RunwayFrame":
+        return cls(lat_rad=math.radians(runway.lat_deg), lon_rad=math.radians(runway.lon_deg),
+                   elevation_m=runway.elevation_m, heading_rad=math.radians(runway.heading_deg))
+
+    @property
+    def R_ned_to_runway(self) -> np.ndarray:
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def _R_ecef_to_ned(self) -> np.ndarray:
+        sl, cl = math.sin(self.lat_rad), math.cos(self.lat_rad)
+        so, co = math.sin(self.lon_rad), math.cos(self.lon_rad)
+        return np.array([[-sl * co, -sl * so, cl], [-so, co, 0.0], [-cl * co, -cl * so, -sl]])
+
+    def runway_from_geodetic(self, *, lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:
+        origin = geodetic_to_ecef(self.lat_rad, self.lon_rad, self.elevation_m)
+        ned = self._R_ecef_to_ned() @ (geodetic_to_ecef(lat_rad, lon_rad, h_m) - origin)
+        xy = self.R_ned_to_runway[:2, :2] @ ned[:2]
+        return np.array([xy[0], xy[1], -(h_m - self.elevation_m)])
+
+    def geodetic_from_runway(self, p_runway_m: np.ndarray) -> tuple[float, float, float]:
+        """(lat_rad, lon_rad, h_m) of a runway-frame point (Newton iterations on the exact forward map)."""
+        h = self.elevation_m - float(p_runway_m[2])
+        target = np.asarray(p_runway_m[:2], dtype=float)
+        lat, lon = self.lat_rad, self.lon_rad
+        for _ in range(6):
+            err = target - self.runway_from_geodetic(lat_rad=lat, lon_rad=lon, h_m=h)[:2]
+            if float(np.hypot(*err)) < 1e-6:
+                break
+            d = 1e-7
+            j = np.column_stack([
+                (self.runway_from_geodetic(lat_rad=lat + d, lon_rad=lon, h_m=h)[:2]
+                 - self.runway_from_geodetic(lat_rad=lat, lon_rad=lon, h_m=h)[:2]) / d,
+                (self.runway_from_geodetic(lat_rad=lat, lon_rad=lon + d, h_m=h)[:2]
+                 - self.runway_from_geodetic(lat_rad=lat, lon_rad=lon, h_m=h)[:2]) / d])
+            dlat, dlon = np.linalg.solve(j, err)
+            lat, lon = lat + dlat, lon + dlon
+        return lat, lon, h
+
+
+def euler_to_R_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([
+        [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
+        [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
+        [-sp, sr * cp, cr * cp],
+    ])
+
+
+def wrap_pi(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _contact_names(model_root: Path, model: str) -> tuple[list[str], list[str]]:
+    """Names of the BOGEY and STRUCTURE contacts, in JSBSim's order, from the model's XML."""
+    tree = ET.parse(model_root / "aircraft" / model / f"{model}.xml")
+    bogeys, structure = [], []
+    for contact in tree.getroot().iter("contact"):
+        name = contact.get("name", f"unit{len(bogeys) + len(structure)}")
+        (bogeys if contact.get("type", "BOGEY").upper() == "BOGEY" else structure).append(name)
+    return bogeys, structure
+
+
+class JSBSimAircraft:
+    """One JSBSim aircraft flying over a runway.
+
+    Call :meth:`reset` once, then alternately :meth:`apply` a command and
+    :meth:`step` the model; :meth:`state` reads the true state.
+    """
+
+    def __init__(self, *, aircraft: str, runway, rate_hz: int):
+        if aircraft not in MODELS:
+            raise AircraftError(f"aircraft {aircraft!r} is unknown; choose one of {', '.join(MODELS)}")
+        self.model = MODELS[aircraft]
+        root = self.model.root
+        root = Path(jsbsim.get_default_root_dir()) if root is None else root
+        self.name = aircraft
+        self.rate_hz = rate_hz
+        self.frame = RunwayFrame.from_params(runway)
+        os.environ.setdefault("JSBSIM_DEBUG", "0")  # silences JSBSim's start-up banner on stdout
+        fdm = jsbsim.FGFDMExec(str(root))
+        fdm.set_debug_level(0)
+        fdm.set_aircraft_path(str(root / "aircraft"))
+        fdm.set_engine_path(str(root / "engine"))
+        fdm.set_systems_path(str(root / "systems"))
+        if not fdm.load_model(aircraft):
+            raise AircraftError(f"JSBSim could not load the model {aircraft!r} from {root}; reinstall the package")
+        fdm.set_dt(1.0 / rate_hz)
+        self.fdm = fdm
+        bogeys, structure = _contact_names(root, aircraft)
+        self.gear_names = tuple(bogeys)
+        self._n_structure = len(structure)
+        self._gear_units = [fdm.get_ground_reactions().get_gear_unit(i) for i in range(len(bogeys))]
+        self._rng: np.random.Generator | None = None
+        self._wind = None
+        self._next_gust_s = math.inf
+
+    # ------------------------------------------------------------------------------------------------
+    @property
+    def wing_area_m2(self) -> float:
+        return self.fdm["metrics/Sw-sqft"] * FT_TO_M ** 2
+
+    @property
+    def wingspan_m(self) -> float:
+        return self.fdm["metrics/bw-ft"] * FT_TO_M
+
+    @property
+    def gear_positions_body_m(self) -> np.ndarray:
+        """Gear contact points relative to the CG, body axes (FRD), m."""
+        cg = np.array([self.fdm["inertia/cg-x-in"], self.fdm["inertia/cg-y-in"], self.fdm["inertia/cg-z-in"]])
+        rows = []
+        for i in range(len(self.gear_names)):
+            p = np.array([self.fdm[f"gear/unit[{i}]/x-position"], self.fdm[f"gear/unit[{i}]/y-position"],
+                          self.fdm[f"gear/unit[{i}]/z-position"]])
+            d = (p - cg) * IN_TO_M  # structural frame: x aft, y right, z up
+            rows.append([-d[0], d[1], -d[2]])
+        return np.array(rows)
+
+    @property
+    def sim_time_s(self) -> float:
+        return self.fdm.get_sim_time()
+
+    # ------------------------------------------------------------------------------------------------
+    def reset(self, *, initial, wind, flaps_norm: float, glide_slope_deg: float, throttle_norm: float,
+              rng: np.random.Generator) -> bool:
+        """Place the aircraft on the approach, set the atmosphere, and trim. Returns True if trimmed.
+
+        ``rng`` (the run's generator) seeds JSBSim's turbulence and draws the gust times.
+        """
+        fdm = self.fdm
+        fdm["simulation/randomseed"] = int(rng.integers(0, 2**31 - 1))
+        self._rng = rng
+        self._wind = wind
+        self._next_gust_s = self._draw_gust_gap_s() if wind.gust_mps > 0.0 else math.inf
+        heading = self.frame.heading_rad + math.radians(initial.heading_error_deg)
+        p0 = np.array([-initial.distance_m, initial.lateral_offset_m, -initial.altitude_m])
+        lat, lon, h = self.frame.geodetic_from_runway(p0)
+        fdm["ic/terrain-elevation-ft"] = self.frame.elevation_m / FT_TO_M
+        fdm["ic/lat-geod-rad"] = lat
+        fdm["ic/long-gc-rad"] = lon
+        fdm["ic/h-sl-ft"] = h / FT_TO_M
+        fdm["ic/psi-true-rad"] = heading
+        self._set_wind(wind)
+        fdm["ic/vt-fps"] = initial.airspeed_mps * MPS_TO_FPS
+        fdm["ic/gamma-deg"] = -glide_slope_deg
+        fdm["ic/phi-rad"] = 0.0
+        fdm["ic/alpha-deg"] = self.model.ic_alpha_deg
+        fdm["fcs/flap-cmd-norm"] = flaps_norm
+        fdm["fcs/mixture-cmd-norm"] = 1.0
+        fdm["fcs/throttle-cmd-norm"] = throttle_norm
+        if not fdm.run_ic():
+            raise AircraftError("JSBSim rejected the initial conditions; check initial.altitude_m and airspeed")
+        fdm["propulsion/set-running"] = -1
+        # Settle the flap actuator at its commanded position before trimming.
+        fdm["fcs/flap-pos-deg"] = flaps_norm * self.model.flap_full_deg
+        fdm["fcs/flap-pos-norm"] = flaps_norm
+        trimmed = False
+        if self.model.jsbsim_trim:
+            try:
+                fdm["simulation/do_simple_trim"] = 1
+                trimmed = True
+            except jsbsim.TrimFailureError:
+                fdm.run_ic()
+                fdm["propulsion/set-running"] = -1
+        self._turbulence(wind)
+        return trimmed
+
+    def _set_wind(self, wind) -> None:
+        fdm = self.fdm
+        frm = math.radians(wind.from_deg)
+        fdm["atmosphere/wind-north-fps"] = -wind.speed_mps * math.cos(frm) * MPS_TO_FPS
+        fdm["atmosphere/wind-east-fps"] = -wind.speed_mps * math.sin(frm) * MPS_TO_FPS
+        fdm["atmosphere/wind-down-fps"] = 0.0
+
+    def _turbulence(self, wind) -> None:
+        fdm = self.fdm
+        if wind.turbulence == "none":
+            fdm["atmosphere/turb-type"] = 0
+            return
+        w20_kt, severity = TURBULENCE_MILSPEC[wind.turbulence]
+        fdm["atmosphere/turb-type"] = TURB_TYPE_MILSPEC
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = w20_kt * KT_TO_FPS
+        fdm["atmosphere/turbulence/milspec/severity"] = severity
+
+    def _draw_gust_gap_s(self) -> float:
+        return float(self._rng.exponential(self._wind.gust_interval_s))
+
+    def _maybe_gust(self) -> None:
+        """Start a 1-cosine gust when the next seeded gust time has come (Poisson arrivals)."""
+        if self.sim_time_s < self._next_gust_s:
+            return
+        self.start_gust(magnitude_mps=self._wind.gust_mps, direction_from_deg=float(self._rng.uniform(0.0, 360.0)),
+                        rise_s=1.0, hold_s=1.0, decay_s=1.0)
+        self._next_gust_s = self.sim_time_s + 3.0 + self._draw_gust_gap_s()
+
+    def start_gust(self, *, magnitude_mps: float, direction_from_deg: float, rise_s: float, hold_s: float,
+                   decay_s: float) -> None:
+        """Start a JSBSim 1-cosine gust, horizontal, blowing from ``direction_from_deg`` (true)."""
+        fdm = self.fdm
+        frm = math.radians(direction_from_deg)
+        fdm["atmosphere/cosine-gust/startup-duration-sec"] = rise_s
+        fdm["atmosphere/cosine-gust/steady-duration-sec"] = hold_s
+        fdm["atmosphere/cosine-gust/end-duration-sec"] = decay_s
+        fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = magnitude_mps * MPS_TO_FPS
+        fdm["atmosphere/cosine-gust/frame"] = 3  # local NED frame
+        fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = -math.cos(frm)
+        fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = -math.sin(frm)
+        fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = 0.0
+        fdm["atmosphere/cosine-gust/start"] = 1
+
+    # ------------------------------------------------------------------------------------------------
+    def apply(self, cmd: ControlCommand) -> None:
+        fdm = self.fdm
+        fdm["fcs/elevator-cmd-norm"] = cmd.elevator_norm
+        fdm["fcs/aileron-cmd-norm"] = cmd.aileron_norm
+        fdm["fcs/rudder-cmd-norm"] = cmd.rudder_norm
+        fdm["fcs/throttle-cmd-norm"] = cmd.throttle_norm
+        fdm["fcs/flap-cmd-norm"] = cmd.flaps_norm
+        fdm["fcs/left-brake-cmd-norm"] = cmd.brake_norm
+        fdm["fcs/right-brake-cmd-norm"] = cmd.brake_norm
+        fdm["fcs/steer-cmd-norm"] = cmd.steering_norm
+
+    def step(self, n_ticks: int) -> None:
+        """Advance the model by ``n_ticks`` base ticks."""
+        self._maybe_gust()
+        run = self.fdm.run
+        for _ in range(n_ticks):
+            if not run():
+                raise AircraftError("JSBSim stopped the simulation; check the scenario's initial conditions")
+
+    def state(self, *, tick: int, t_s: float) -> AircraftState:
+        fdm = self.fdm
+        p = self.frame.runway_from_geodetic(lat_rad=fdm["position/lat-geod-rad"], lon_rad=fdm["position/long-gc-rad"],
+                                            h_m=fdm["position/h-sl-meters"])
+        R_n2r = self.frame.R_ned_to_runway
+        v_ned = np.array([fdm["velocities/v-north-fps"], fdm["velocities/v-east-fps"],
+                          fdm["velocities/v-down-fps"]]) * FT_TO_M
+        roll, pitch, yaw = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
+        R_b2r = R_n2r @ euler_to_R_body_to_ned(roll, pitch, yaw)
+        wind_ned = np.array([fdm["atmosphere/total-wind-north-fps"], fdm["atmosphere/total-wind-east-fps"],
+                             fdm["atmosphere/total-wind-down-fps"]]) * FT_TO_M
+        mass_kg = fdm["inertia/mass-slugs"] * SLUG_TO_KG
+        f_total = np.array([fdm["forces/fbx-total-lbs"], fdm["forces/fby-total-lbs"], fdm["forces/fbz-total-lbs"]])
+        f_weight = np.array([fdm["forces/fbx-weight-lbs"], fdm["forces/fby-weight-lbs"],
+                             fdm["forces/fbz-weight-lbs"]])
+        accel = (f_total - f_weight) * LBF_TO_N / mass_kg
+        n_gear = len(self.gear_names)
+        wow = tuple(bool(fdm[f"gear/unit[{i}]/WOW"]) for i in range(n_gear))
+        gear_force = tuple(-unit.get_body_z_force() * LBF_TO_N for unit in self._gear_units)
+        structure = any(fdm[f"contact/unit[{n_gear + j}]/WOW"] for j in range(self._n_structure))
+        return AircraftState(
+            tick=tick, t_s=t_s,
+            p_runway_m=frozen_array(p, (3,)),
+            v_runway_mps=frozen_array(R_n2r @ v_ned, (3,)),
+            R_body_to_runway=frozen_array(R_b2r, (3, 3)),
+            roll_rad=roll, pitch_rad=pitch, yaw_runway_rad=wrap_pi(yaw - self.frame.heading_rad),
+            omega_body_radps=frozen_array([fdm["velocities/p-rad_sec"], fdm["velocities/q-rad_sec"],
+                                           fdm["velocities/r-rad_sec"]], (3,)),
+            accel_body_mps2=frozen_array(accel, (3,)),
+            airspeed_mps=fdm["velocities/vt-fps"] * FT_TO_M,
+            alpha_rad=fdm["aero/alpha-rad"], beta_rad=fdm["aero/beta-rad"],
+            alt_agl_m=fdm["position/h-agl-ft"] * FT_TO_M,
+            wind_runway_mps=frozen_array(R_n2r @ wind_ned, (3,)),
+            gear_names=self.gear_names, weight_on_wheels=wow, gear_force_body_N=gear_force,
+            structure_contact=bool(structure),
+            elevator_pos_rad=fdm["fcs/elevator-pos-rad"], aileron_pos_rad=fdm[self.model.aileron_pos_property],
+            rudder_pos_rad=fdm["fcs/rudder-pos-rad"], flap_pos_deg=fdm["fcs/flap-pos-deg"],
+            throttle_norm=fdm["fcs/throttle-pos-norm"], mass_kg=mass_kg,
+        )
+

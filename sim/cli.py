@@ -1,0 +1,76 @@
+"""The ``autoland`` command line.
+
+    autoland run SCENARIO [--out DIR] [--seed N] [--set KEY=VALUE ...]
+    autoland describe            # every scenario key with unit, range and default
+
+Errors the user can fix (a bad scenario, an unusable output directory, a
+model that cannot load) are printed as one line on stderr with exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from aircraft.adapter import AircraftError
+from sim.loop import OutputError
+from sim.params import ParamError, describe
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="autoland", description="Headless vision-guided UAV landing simulation")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run one scenario and print its outcome")
+    run.add_argument("scenario", help="scenario TOML file, e.g. scenarios/nominal.toml")
+    run.add_argument("--out", type=Path, default=None, help="output directory (default: runs/NAME-seedN-TIME)")
+    run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario key, e.g. --set wind.speed_mps=6 (repeatable)")
+    sub.add_parser("describe", help="list every scenario key with its unit, range and default")
+    return parser
+
+
+def _cmd_run(args) -> int:
+    from sim.loop import run_scenario
+    from sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, overrides=tuple(args.overrides), seed=args.seed)
+    out = args.out
+    if out is None:
+        out = Path("runs") / f"{Path(args.scenario).stem}-seed{scenario.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+    result = run_scenario(scenario, out_dir=out)
+    s = result.summary
+    td = s["touchdown"]
+    print(f"outcome: {s['outcome']}")
+    if td is not None:
+        print(f"touchdown: x {td['x_m']:.1f} m, y {td['y_m']:+.2f} m, sink {td['sink_rate_mps']:.2f} m/s, "
+              f"airspeed {td['airspeed_mps']:.1f} m/s, pitch {td['pitch_deg']:.1f} deg at t {td['time_s']:.1f} s")
+    if s["stop"] is not None:
+        print(f"stop: x {s['stop']['x_m']:.1f} m, y {s['stop']['y_m']:+.2f} m")
+    print(f"simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall")
+    print(f"logs: {result.out_dir}/outcome.json, {result.out_dir}/steps/ (pandas.read_parquet)")
+    return 0
+
+
+def _cmd_describe(_args) -> int:
+    from sim.scenario import Scenario
+
+    for key, tp, unit, allowed, default, doc in describe(Scenario):
+        print(f"{key:40s} {tp:14s} {unit:12s} {allowed:28s} default {default:12s} {doc}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _cmd_run(args)
+        return _cmd_describe(args)
+    except (ParamError, AircraftError, OutputError) as exc:
+        print(f"autoland: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,222 @@
+"""The closed loop.
+
+One control tick, in a fixed order: read the aircraft, (camera, vision: later
+issues), navigation, guidance, apply the command, log, advance the aircraft.
+Everything else (building the blocks, writing the outcome) happens outside
+the loop body.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.adapter import JSBSimAircraft
+from guidance.autoland import AutolandGuidance, Phase
+from guidance.navigation import TruthNavigation
+from sim.clock import Clock
+from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
+from sim.params import ParamError
+from sim.scenario import Scenario, scenario_dict
+from sim.steplog import StepLog
+
+
+class OutputError(RuntimeError):
+    """The output directory cannot be used; the message says what to do."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    outcome: Outcome
+    out_dir: Path
+    summary: dict
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM; the loop ends the run as ``aborted`` at the next control tick."""
+
+    def __init__(self) -> None:
+        self.signal_name: str | None = None
+
+    def __bool__(self) -> bool:
+        return self.signal_name is not None
+
+
+@contextmanager
+def stop_on_signals(flag: StopFlag):
+    """Route SIGINT and SIGTERM to ``flag`` for the duration of a run (main thread only)."""
+    def handler(signum, _frame):
+        flag.signal_name = signal.Signals(signum).name
+
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread: signals stay with the caller
+        previous = {}
+    try:
+        yield flag
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def prepare_out_dir(out_dir: Path) -> Path:
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise OutputError(f"output directory {str(out_dir)!r} already exists and is not empty; "
+                          f"pass another --out or remove it")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"cannot write to output directory {str(out_dir)!r} ({exc.strerror}); "
+                          f"pass a writable --out") from None
+    return out_dir
+
+
+def _write_json_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _round(value: float, digits: int = 4) -> float:
+    return float(round(value, digits))
+
+
+class Simulation:
+    """The blocks of one run, wired in the order of the block diagram."""
+
+    def __init__(self, scenario: Scenario, *, out_dir: Path):
+        self.scenario = scenario
+        self.out_dir = out_dir
+        self.rng = np.random.default_rng(scenario.seed)
+        self.clock = Clock(base_rate_hz=scenario.sim.rate_hz)
+        self.control_period = self.clock.period_ticks(rate_hz=scenario.sim.control_rate_hz,
+                                                      name="sim.control_rate_hz")
+        g = scenario.guidance
+        self.aircraft = JSBSimAircraft(aircraft=scenario.aircraft, runway=scenario.runway,
+                                       rate_hz=scenario.sim.rate_hz)
+        self.trimmed = self.aircraft.reset(initial=scenario.initial, wind=scenario.wind, flaps_norm=g.flaps_norm,
+                                           glide_slope_deg=g.glide_slope_deg, throttle_norm=g.throttle_trim_norm,
+                                           rng=self.rng)
+        gear = self.aircraft.gear_positions_body_m
+        mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
+        if scenario.navigation.source != "truth":
+            raise ParamError("navigation.source: 'vision' needs the camera and vision blocks, which are not "
+                             "built yet; use 'truth'")
+        self.navigation = TruthNavigation()
+        self.guidance = AutolandGuidance(params=g, dt_s=self.control_period / self.clock.base_rate_hz,
+                                         main_gear_body_m=mains)
+        state0 = self.aircraft.state(tick=0, t_s=0.0)
+        self.limits = OutcomeLimits.for_run(aim_point_m=g.aim_point_m, runway_length_m=scenario.runway.length_m,
+                                            runway_width_m=scenario.runway.width_m, mass_kg=state0.mass_kg,
+                                            wing_area_m2=self.aircraft.wing_area_m2)
+        self.monitor = LandingMonitor(limits=self.limits, wheel_half_track_m=float(np.max(np.abs(mains[:, 1]))))
+        self.log = StepLog(out_dir / "steps")
+
+    def run(self, *, stop: StopFlag) -> RunResult:
+        wall0 = time.perf_counter()
+        clock, aircraft, nav_block, guidance = self.clock, self.aircraft, self.navigation, self.guidance
+        max_tick = clock.ticks(self.scenario.sim.max_time_s)
+        tick = 0
+        ended_by = "timeout"
+        state = aircraft.state(tick=0, t_s=0.0)
+        try:
+            while tick <= max_tick:
+                t_s = clock.time_s(tick)
+                state = aircraft.state(tick=tick, t_s=t_s)
+                nav = nav_block.update(state)
+                cmd = guidance.update(nav)
+                aircraft.apply(cmd)
+                self.monitor.observe(state)
+                self.log.append(self._row(state=state, nav=nav, cmd=cmd))
+                if stop:
+                    ended_by = "aborted"
+                    break
+                if guidance.finished or state.structure_contact:
+                    ended_by = ("go_around" if guidance.phase is Phase.GO_AROUND
+                                else "stopped" if guidance.phase is Phase.STOPPED else "crashed")
+                    break
+                aircraft.step(self.control_period)
+                tick += self.control_period
+        finally:
+            self.log.close()
+        if guidance.phase is Phase.STOPPED:
+            self.monitor.record_stop(state)
+        outcome = classify(monitor=self.monitor, ended_by=ended_by)
+        summary = self._summary(outcome=outcome, state=state, wall_s=time.perf_counter() - wall0,
+                                stop=stop)
+        _write_json_atomic(self.out_dir / "outcome.json", summary)
+        return RunResult(outcome=outcome, out_dir=self.out_dir, summary=summary)
+
+    def _row(self, *, state, nav, cmd) -> dict:
+        last = self.guidance.last
+        return {
+            "tick": state.tick, "t_s": state.t_s, "phase": self.guidance.phase.value,
+            "x_m": float(state.p_runway_m[0]), "y_m": float(state.p_runway_m[1]), "z_m": float(state.p_runway_m[2]),
+            "vx_mps": float(state.v_runway_mps[0]), "vy_mps": float(state.v_runway_mps[1]),
+            "vz_mps": float(state.v_runway_mps[2]),
+            "roll_deg": math.degrees(state.roll_rad), "pitch_deg": math.degrees(state.pitch_rad),
+            "yaw_runway_deg": math.degrees(state.yaw_runway_rad),
+            "p_radps": float(state.omega_body_radps[0]), "q_radps": float(state.omega_body_radps[1]),
+            "r_radps": float(state.omega_body_radps[2]),
+            "airspeed_mps": state.airspeed_mps, "alpha_deg": math.degrees(state.alpha_rad),
+            "beta_deg": math.degrees(state.beta_rad), "alt_agl_m": state.alt_agl_m,
+            "wind_x_mps": float(state.wind_runway_mps[0]), "wind_y_mps": float(state.wind_runway_mps[1]),
+            "wind_z_mps": float(state.wind_runway_mps[2]),
+            "weight_on_wheels": state.any_weight_on_wheels, "structure_contact": state.structure_contact,
+            "nav_source": nav.source, "nav_x_m": float(nav.p_runway_m[0]), "nav_y_m": float(nav.p_runway_m[1]),
+            "nav_z_m": float(nav.p_runway_m[2]), "nav_alt_agl_m": nav.alt_agl_m,
+            "nav_sigma_x_m": math.sqrt(nav.cov_p_runway_m2[0, 0]),
+            "nav_sigma_y_m": math.sqrt(nav.cov_p_runway_m2[1, 1]),
+            "nav_sigma_z_m": math.sqrt(nav.cov_p_runway_m2[2, 2]),
+            "wheel_height_m": last["h_wheel_m"], "glide_path_error_m": last["h_path_err_m"],
+            "vz_cmd_mps": last["vz_cmd_mps"], "pitch_cmd_deg": math.degrees(last["pitch_cmd_rad"]),
+            "roll_cmd_deg": math.degrees(last["roll_cmd_rad"]),
+            "cmd_elevator_norm": cmd.elevator_norm, "cmd_aileron_norm": cmd.aileron_norm,
+            "cmd_rudder_norm": cmd.rudder_norm, "cmd_throttle_norm": cmd.throttle_norm,
+            "cmd_flaps_norm": cmd.flaps_norm, "cmd_brake_norm": cmd.brake_norm,
+            "cmd_steering_norm": cmd.steering_norm,
+            "elevator_pos_rad": state.elevator_pos_rad, "aileron_pos_rad": state.aileron_pos_rad,
+            "rudder_pos_rad": state.rudder_pos_rad, "flap_pos_deg": state.flap_pos_deg,
+            "throttle_pos_norm": state.throttle_norm,
+            "detections": -1,  # no camera in the loop yet: -1 = not applicable (0 would mean a frame without markers)
+        }
+
+    def _summary(self, *, outcome: Outcome, state, wall_s: float, stop: StopFlag) -> dict:
+        td = self.monitor.touchdown
+        st = self.monitor.stop
+        return {
+            "outcome": outcome.value,
+            "touchdown": None if td is None else {k: _round(v) for k, v in asdict(td).items()},
+            "stop": None if st is None else {k: _round(v) for k, v in asdict(st).items()},
+            "sim_time_s": _round(state.t_s),
+            "wall_time_s": _round(wall_s, 3),
+            "seed": self.scenario.seed,
+            "aircraft": {"name": self.scenario.aircraft, "trimmed_by_jsbsim": self.trimmed},
+            "limits": {k: _round(v) for k, v in asdict(self.limits).items()},
+            "phases": [{"t_s": _round(tr.t_s), "from": tr.from_phase.value, "to": tr.to_phase.value,
+                        "condition": tr.condition, "detail": tr.detail} for tr in self.guidance.transitions],
+            "aborted_by": stop.signal_name,
+            "log": {"steps": "steps", "rows": self.log.rows_written},
+            "scenario": scenario_dict(self.scenario),
+        }
+
+
+def run_scenario(scenario: Scenario, *, out_dir: Path) -> RunResult:
+    """Run one scenario headless, writing DIR/outcome.json and DIR/steps/ (Parquet parts)."""
+    out_dir = prepare_out_dir(out_dir)
+    sim = Simulation(scenario, out_dir=out_dir)
+    with stop_on_signals(StopFlag()) as stop:
+        return sim.run(stop=stop)

@@ -1,0 +1,52 @@
+"""The per-step log: a directory of Parquet parts that ``pandas.read_parquet(DIR)`` reads as one table.
+
+Rows are buffered and written as a Parquet part every ``part_rows`` rows.  A
+part is written under a dot-prefixed temporary name and renamed when
+complete, and readers skip dot-prefixed files, so at any moment, even after a
+SIGKILL, the directory holds only complete parts: a killed run loses at most
+the rows of the part in progress.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+class StepLog:
+    def __init__(self, directory: Path, *, part_rows: int = 600):
+        self.directory = Path(directory)
+        self.directory.mkdir(parents=True, exist_ok=False)
+        self.part_rows = part_rows
+        self._columns: dict[str, list] = {}
+        self._n = 0
+        self._part = 0
+        self.rows_written = 0
+
+    def append(self, row: dict) -> None:
+        if not self._columns:
+            self._columns = {k: [] for k in row}
+        cols = self._columns
+        for k, v in row.items():
+            cols[k].append(v)
+        self._n += 1
+        if self._n >= self.part_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._n == 0:
+            return
+        table = pa.table(self._columns)
+        name = f"part-{self._part:05d}.parquet"
+        tmp = self.directory / f".{name}.tmp"
+        pq.write_table(table, tmp)
+        os.replace(tmp, self.directory / name)
+        self._part += 1
+        self.rows_written += self._n
+        self._columns = {k: [] for k in self._columns}
+        self._n = 0
+
+    def close(self) -> None:
+        self.flush()
