@@ -242,6 +242,7 @@ class JSBSimAircraft:
         if not fdm.run_ic():
             raise AircraftError("JSBSim rejected the initial conditions; check initial.altitude_m and airspeed")
         fdm["propulsion/set-running"] = -1
+        self._set_wind(wind)  # run_ic resets the atmosphere's wind
         # Settle the flap actuator at its commanded position before trimming.
         fdm["fcs/flap-pos-deg"] = flaps_norm * self.model.flap_full_deg
         fdm["fcs/flap-pos-norm"] = flaps_norm

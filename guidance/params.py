@@ -40,8 +40,8 @@ class GuidanceParams:
     pitch_kp_norm_per_rad: float = param(5.0, unit="1/rad", lo=0.0, hi=20.0, doc="elevator per pitch error")
     pitch_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="elevator per pitch rate")
     pitch_ki_norm_per_rad_s: float = param(3.0, unit="1/(rad s)", lo=0.0, hi=20.0, doc="integral of pitch error")
-    roll_kp_norm_per_rad: float = param(1.0, unit="1/rad", lo=0.0, hi=20.0, doc="aileron per bank error")
-    roll_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="aileron per roll rate")
+    roll_kp_norm_per_rad: float = param(2.5, unit="1/rad", lo=0.0, hi=20.0, doc="aileron per bank error")
+    roll_kd_norm_per_radps: float = param(0.2, unit="s/rad", lo=0.0, hi=5.0, doc="aileron per roll rate")
     yaw_damper_norm_per_radps: float = param(0.4, unit="s/rad", lo=0.0, hi=5.0, doc="rudder per washed-out yaw rate")
     yaw_damper_washout_s: float = param(1.0, unit="s", lo=0.05, hi=20.0, doc="yaw damper washout time constant")
     # --- flare and touchdown -----------------------------------------------------------------------
@@ -57,7 +57,7 @@ class GuidanceParams:
     derotate_pitch_rate_dps: float = param(3.0, unit="deg/s", lo=0.1, hi=30.0, doc="nose lowering rate after touchdown")
     steer_kp_norm_per_m: float = param(0.08, unit="1/m", lo=0.0, hi=5.0, doc="nose-wheel steering per metre off centreline")
     steer_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="nose-wheel steering per heading error")
-    brake_norm: float = param(0.7, unit="", lo=0.0, hi=1.0, doc="brake pressure on the rollout")
+    brake_norm: float = param(0.4, unit="", lo=0.0, hi=1.0, doc="brake pressure on the rollout")
     brake_delay_s: float = param(1.0, unit="s", lo=0.0, hi=10.0, doc="delay from main-gear touchdown to braking")
     stop_speed_mps: float = param(0.3, unit="m/s", lo=0.01, hi=5.0, doc="groundspeed below which the aircraft has stopped")
     # --- go-around -------------------------------------------------------------------------------

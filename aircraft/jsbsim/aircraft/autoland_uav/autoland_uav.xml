@@ -68,7 +68,7 @@
   </mass_balance>
 
   <ground_reactions>
-    <!-- Tricycle gear.  Static loads: nose 23 %, each main 38.6 % of 107.9 N.
+    <!-- Tricycle gear.  Static loads: nose 30 %, each main 35 % of 107.9 N.  The mains stand 0.15 m behind the CG, 0.40 m below it: braking up to a friction of 0.15/0.40 = 0.37 cannot tip the aircraft onto its nose.
          Spring: 3000 N/m per main (1.4 cm static compression; 10 cm stroke
          absorbs a 2.1 m/s sink on two mains).  Damping about 0.6 of critical
          for the 4.2 kg each main carries: 2 * 0.6 * sqrt(3000 * 4.2) = 135 N s/m. -->
@@ -84,7 +84,7 @@
       <retractable> 0 </retractable>
     </contact>
     <contact type="BOGEY" name="LEFT_MAIN">
-      <location unit="M"> <x> 0.55 </x> <y> -0.35 </y> <z> -0.40 </z> </location>
+      <location unit="M"> <x> 0.60 </x> <y> -0.35 </y> <z> -0.40 </z> </location>
       <static_friction> 0.8 </static_friction>
       <dynamic_friction> 0.5 </dynamic_friction>
       <rolling_friction> 0.02 </rolling_friction>
@@ -95,7 +95,7 @@
       <retractable> 0 </retractable>
     </contact>
     <contact type="BOGEY" name="RIGHT_MAIN">
-      <location unit="M"> <x> 0.55 </x> <y> 0.35 </y> <z> -0.40 </z> </location>
+      <location unit="M"> <x> 0.60 </x> <y> 0.35 </y> <z> -0.40 </z> </location>
       <static_friction> 0.8 </static_friction>
       <dynamic_friction> 0.5 </dynamic_friction>
       <rolling_friction> 0.02 </rolling_friction>
