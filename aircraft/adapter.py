@@ -332,10 +332,9 @@ class JSBSimAircraft:
         wind_ned = np.array([fdm["atmosphere/total-wind-north-fps"], fdm["atmosphere/total-wind-east-fps"],
                              fdm["atmosphere/total-wind-down-fps"]]) * FT_TO_M
         mass_kg = fdm["inertia/mass-slugs"] * SLUG_TO_KG
+        # forces/fb*-total excludes gravity: divided by the mass it is the specific force an accelerometer reads.
         f_total = np.array([fdm["forces/fbx-total-lbs"], fdm["forces/fby-total-lbs"], fdm["forces/fbz-total-lbs"]])
-        f_weight = np.array([fdm["forces/fbx-weight-lbs"], fdm["forces/fby-weight-lbs"],
-                             fdm["forces/fbz-weight-lbs"]])
-        accel = (f_total - f_weight) * LBF_TO_N / mass_kg
+        accel = f_total * LBF_TO_N / mass_kg
         n_gear = len(self.gear_names)
         wow = tuple(bool(fdm[f"gear/unit[{i}]/WOW"]) for i in range(n_gear))
         gear_force = tuple(-unit.get_body_z_force() * LBF_TO_N for unit in self._gear_units)
