@@ -58,7 +58,7 @@ MODELS: dict[str, ModelInfo] = {
 # moderate and severe turbulence, and JSBSim's probability-of-exceedance index
 # (3: 1e-2, 4: 1e-3, 6: 1e-5) for the high-altitude part of the model.
 TURBULENCE_MILSPEC = {"light": (15.0, 3), "moderate": (30.0, 4), "severe": (45.0, 6)}
-TURB_TYPE_MILSPEC = 3  # JSBSim FGWinds::ttMilspec (Dryden spectra)
+TURB_TYPE_MILSPEC = 3  # JSBSim 1.3 FGWinds::ttMilspec (Dryden spectra; 4 is ttTustin)
 KT_TO_FPS = 1.6878098571
 
 # WGS-84 ellipsoid.
@@ -180,7 +180,7 @@ class JSBSimAircraft:
         self.fdm = fdm
         bogeys, structure = _contact_names(root, aircraft)
         self.gear_names = tuple(bogeys)
-        self._n_structure = len(structure)
+        self.structure_names = tuple(structure)
         self._gear_units = [fdm.get_ground_reactions().get_gear_unit(i) for i in range(len(bogeys))]
         self._rng: np.random.Generator | None = None
         self._wind = None
@@ -338,7 +338,8 @@ class JSBSimAircraft:
         n_gear = len(self.gear_names)
         wow = tuple(bool(fdm[f"gear/unit[{i}]/WOW"]) for i in range(n_gear))
         gear_force = tuple(-unit.get_body_z_force() * LBF_TO_N for unit in self._gear_units)
-        structure = any(fdm[f"contact/unit[{n_gear + j}]/WOW"] for j in range(self._n_structure))
+        structure = tuple(name for j, name in enumerate(self.structure_names)
+                          if fdm[f"contact/unit[{n_gear + j}]/WOW"])
         return AircraftState(
             tick=tick, t_s=t_s,
             p_runway_m=frozen_array(p, (3,)),
@@ -353,7 +354,7 @@ class JSBSimAircraft:
             alt_agl_m=fdm["position/h-agl-ft"] * FT_TO_M,
             wind_runway_mps=frozen_array(R_n2r @ wind_ned, (3,)),
             gear_names=self.gear_names, weight_on_wheels=wow, gear_force_body_N=gear_force,
-            structure_contact=bool(structure),
+            structure_contacts=structure,
             elevator_pos_rad=fdm["fcs/elevator-pos-rad"], aileron_pos_rad=fdm[self.model.aileron_pos_property],
             rudder_pos_rad=fdm["fcs/rudder-pos-rad"], flap_pos_deg=fdm["fcs/flap-pos-deg"],
             throttle_norm=fdm["fcs/throttle-pos-norm"], mass_kg=mass_kg,

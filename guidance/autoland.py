@@ -58,6 +58,7 @@ COND_STOPPED = "groundspeed_below_stop_speed"
 COND_UNSTABLE = "unstable_below_decision_height"
 COND_CLIMBED = "go_around_climb_complete"
 COND_NAV_UNHEALTHY = "navigation_unhealthy_below_decision_height"
+COND_FLOATED = "float_beyond_touchdown_zone"
 
 
 @dataclass
@@ -158,6 +159,10 @@ class AutolandGuidance:
                 self._flare_entry_t_s = t
                 self._flare_entry_throttle = self._last_throttle
                 self._enter(to=Phase.FLARE, t_s=t, condition=COND_FLARE_HEIGHT, detail=f"wheel height {h_wheel:.2f} m")
+        if (self.phase in (Phase.APPROACH, Phase.FLARE) and not nav.weight_on_wheels
+                and x > p.aim_point_m + p.max_float_m):
+            self._go_around_start_h_m = nav.alt_agl_m
+            self._enter(to=Phase.GO_AROUND, t_s=t, condition=COND_FLOATED, detail=f"x {x:.1f} m, wheel height {h_wheel:.2f} m")
         if self.phase in (Phase.APPROACH, Phase.FLARE) and nav.weight_on_wheels:
             self._touchdown_t_s = t
             self._touchdown_pitch_rad = nav.pitch_rad
@@ -199,8 +204,14 @@ class AutolandGuidance:
             frac = clamp(h_wheel / p.flare_height_m, 0.0, 1.0)
             vz_cmd = p.touchdown_sink_mps + (self._flare_entry_sink_mps - p.touchdown_sink_mps) * frac
             pitch_cmd = i.sink.update(error=vz - vz_cmd, dt_s=dt)
+            if h_wheel < p.flare_min_pitch_below_m:
+                pitch_cmd = max(pitch_cmd, math.radians(p.flare_min_pitch_deg))
+            # Power stays on the airspeed loop and is taken out in proportion to the wheel height, and
+            # no slower than over flare_throttle_s: a downdraft in the flare is met with power.
             ramp = clamp((t - self._flare_entry_t_s) / p.flare_throttle_s, 0.0, 1.0)
-            throttle = self._flare_entry_throttle * (1.0 - ramp)
+            speed_throttle = i.speed.update(error=p.approach_airspeed_mps - nav.airspeed_mps, dt_s=dt)
+            throttle = speed_throttle * max(frac, 1.0 - ramp) if p.flare_power_hold else \
+                self._flare_entry_throttle * (1.0 - ramp)
             if h_wheel < p.decrab_height_m:
                 rudder += p.decrab_kp_norm_per_rad * nav.yaw_runway_rad
                 roll_cmd = clamp(-p.drift_kp_rad_per_mps * vy, -math.radians(8.0), math.radians(8.0))
@@ -210,7 +221,8 @@ class AutolandGuidance:
             pitch_cmd = max(0.0, self._touchdown_pitch_rad - math.radians(p.derotate_pitch_rate_dps) * elapsed)
             throttle = 0.0
             roll_cmd = 0.0
-            track = p.steer_kp_norm_per_m * y + p.steer_kp_norm_per_rad * nav.yaw_runway_rad
+            track = (p.steer_kp_norm_per_m * y + p.steer_kp_norm_per_rad * nav.yaw_runway_rad
+                     + p.steer_kd_norm_per_radps * float(nav.omega_body_radps[2]))
             steering = clamp(-track, -1.0, 1.0)
             rudder = clamp(track, -1.0, 1.0)
             if phase is not Phase.TOUCHDOWN:
@@ -220,11 +232,17 @@ class AutolandGuidance:
         if phase is Phase.GO_AROUND:
             flaps = min(flaps, 0.5)
 
+        if phase in (Phase.APPROACH, Phase.FLARE) and nav.airspeed_mps < p.min_airspeed_mps:
+            pitch_cmd -= p.stall_push_rad_per_mps * (p.min_airspeed_mps - nav.airspeed_mps)
+        # Control power grows with dynamic pressure: schedule the inner loops by (V_ref / V)^2.
+        schedule = clamp((p.gain_ref_airspeed_mps / max(nav.airspeed_mps, 1.0)) ** 2, 0.4, 1.5)
         pitch_err = pitch_cmd - nav.pitch_rad
-        elevator = -i.pitch.update(error=pitch_err, dt_s=dt) + p.pitch_kd_norm_per_radps * float(nav.omega_body_radps[1])
+        elevator = schedule * (-i.pitch.update(error=pitch_err, dt_s=dt)
+                               + p.pitch_kd_norm_per_radps * float(nav.omega_body_radps[1]))
         roll_cmd = clamp(roll_cmd, -math.radians(p.max_bank_deg), math.radians(p.max_bank_deg))
-        aileron = p.roll_kp_norm_per_rad * (roll_cmd - nav.roll_rad) - p.roll_kd_norm_per_radps * float(
-            nav.omega_body_radps[0])
+        roll_kp = p.ground_roll_kp_norm_per_rad if phase in (Phase.TOUCHDOWN, Phase.ROLLOUT, Phase.STOPPED) \
+            else p.roll_kp_norm_per_rad
+        aileron = schedule * (roll_kp * (roll_cmd - nav.roll_rad) - p.roll_kd_norm_per_radps * float(nav.omega_body_radps[0]))
         self._last_throttle = throttle
         self.last = {"h_wheel_m": h_wheel, "h_path_err_m": h_err, "vz_cmd_mps": vz_cmd, "pitch_cmd_rad": pitch_cmd,
                      "roll_cmd_rad": roll_cmd, "course_cmd_rad": chi_cmd}

@@ -26,6 +26,10 @@ class GuidanceParams:
                                   doc="intercept course far from the centreline (Beard & McLain chi_inf)")
     path_k_per_m: float = param(0.03, unit="1/m", lo=0.0001, hi=1.0,
                                 doc="how sharply the intercept course turns in near the centreline")
+    min_airspeed_mps: float = param(14.5, unit="m/s", lo=1.0, hi=100.0,
+                                    doc="stall protection: below it the pitch command is pushed down (about 1.07 Vs with flaps)")
+    stall_push_rad_per_mps: float = param(0.05, unit="rad/(m/s)", lo=0.0, hi=1.0,
+                                          doc="pitch command reduction per m/s below min_airspeed_mps")
     # --- outer loops -------------------------------------------------------------------------------
     course_kp_rad_per_rad: float = param(1.6, unit="rad/rad", lo=0.0, hi=10.0, doc="bank command per course error")
     course_ki_rad_per_rad_s: float = param(0.05, unit="rad/(rad s)", lo=0.0, hi=5.0, doc="integral of course error")
@@ -37,6 +41,8 @@ class GuidanceParams:
     airspeed_ki_norm_per_m: float = param(0.04, unit="1/m", lo=0.0, hi=2.0, doc="integral of airspeed error")
     throttle_trim_norm: float = param(0.35, unit="", lo=0.0, hi=1.0, doc="throttle feed-forward on final")
     # --- inner loops -------------------------------------------------------------------------------
+    gain_ref_airspeed_mps: float = param(17.0, unit="m/s", lo=1.0, hi=150.0,
+                                         doc="inner-loop gains are scheduled by (this / airspeed)^2, clamped to 0.4..1.5")
     pitch_kp_norm_per_rad: float = param(5.0, unit="1/rad", lo=0.0, hi=20.0, doc="elevator per pitch error")
     pitch_kd_norm_per_radps: float = param(0.12, unit="s/rad", lo=0.0, hi=5.0, doc="elevator per pitch rate")
     pitch_ki_norm_per_rad_s: float = param(3.0, unit="1/(rad s)", lo=0.0, hi=20.0, doc="integral of pitch error")
@@ -48,6 +54,12 @@ class GuidanceParams:
     flare_height_m: float = param(5.0, unit="m", lo=0.3, hi=30.0, doc="wheel height above the runway where the flare starts")
     touchdown_sink_mps: float = param(0.35, unit="m/s", lo=0.0, hi=3.0, doc="sink rate aimed for at touchdown")
     flare_throttle_s: float = param(1.5, unit="s", lo=0.1, hi=10.0, doc="time over which the throttle is retarded in the flare")
+    flare_min_pitch_deg: float = param(1.0, unit="deg", lo=-10.0, hi=15.0,
+                                       doc="pitch command floor in the last part of the flare, so that the mains touch first")
+    flare_min_pitch_below_m: float = param(1.0, unit="m", lo=0.0, hi=30.0,
+                                           doc="wheel height below which flare_min_pitch_deg applies")
+    flare_power_hold: bool = param(True, unit="", doc="keep the airspeed loop on the throttle in the flare, scaled "
+                                   "down with wheel height (false: retard linearly over flare_throttle_s)")
     decrab_height_m: float = param(1.2, unit="m", lo=0.0, hi=10.0,
                                    doc="wheel height below which the crab is taken out with rudder")
     decrab_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="rudder per heading error in the decrab")
@@ -57,6 +69,9 @@ class GuidanceParams:
     derotate_pitch_rate_dps: float = param(3.0, unit="deg/s", lo=0.1, hi=30.0, doc="nose lowering rate after touchdown")
     steer_kp_norm_per_m: float = param(0.08, unit="1/m", lo=0.0, hi=5.0, doc="nose-wheel steering per metre off centreline")
     steer_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="nose-wheel steering per heading error")
+    ground_roll_kp_norm_per_rad: float = param(6.0, unit="1/rad", lo=0.0, hi=50.0,
+                                               doc="aileron per bank error on the ground (holds the upwind wing down)")
+    steer_kd_norm_per_radps: float = param(0.3, unit="s/rad", lo=0.0, hi=10.0, doc="nose-wheel steering per yaw rate")
     brake_norm: float = param(0.4, unit="", lo=0.0, hi=1.0, doc="brake pressure on the rollout")
     brake_delay_s: float = param(1.0, unit="s", lo=0.0, hi=10.0, doc="delay from main-gear touchdown to braking")
     stop_speed_mps: float = param(0.3, unit="m/s", lo=0.01, hi=5.0, doc="groundspeed below which the aircraft has stopped")
@@ -67,5 +82,7 @@ class GuidanceParams:
                                       doc="largest glide-path error tolerated below the decision height")
     max_lateral_error_m: float = param(6.0, unit="m", lo=0.1, hi=500.0,
                                        doc="largest centreline error tolerated below the decision height")
+    max_float_m: float = param(45.0, unit="m", lo=1.0, hi=3000.0,
+                               doc="a flare still airborne this far beyond the aim point is abandoned for a go-around")
     go_around_climb_m: float = param(30.0, unit="m", lo=5.0, hi=500.0,
                                      doc="height gained in the go-around before the run ends as go_around")

@@ -209,6 +209,7 @@ class Simulation:
             "phases": [{"t_s": _round(tr.t_s), "from": tr.from_phase.value, "to": tr.to_phase.value,
                         "condition": tr.condition, "detail": tr.detail} for tr in self.guidance.transitions],
             "aborted_by": stop.signal_name,
+            "structure_contact": list(self.monitor.structure_contact_parts),
             "log": {"steps": "steps", "rows": self.log.rows_written},
             "scenario": scenario_dict(self.scenario),
         }

@@ -64,13 +64,17 @@ class AircraftState:
     gear_names: tuple[str, ...]     # names of the landing-gear contact points
     weight_on_wheels: tuple[bool, ...]  # per gear, True while the tyre touches the ground
     gear_force_body_N: tuple[float, ...]  # per gear, force along body -z (up when level), N
-    structure_contact: bool         # any non-gear part (wingtip, tail, propeller, belly) touches the ground
+    structure_contacts: tuple[str, ...]  # names of the non-gear parts (wingtip, tail, propeller...) touching the ground
     elevator_pos_rad: float         # surface deflection, rad (+ = trailing edge down)
     aileron_pos_rad: float          # rad (+ = rolls right)
     rudder_pos_rad: float           # rad (+ = trailing edge left, yaws nose left)
     flap_pos_deg: float             # deg
     throttle_norm: float            # applied throttle, 0..1
     mass_kg: float                  # current total mass, kg
+
+    @property
+    def structure_contact(self) -> bool:
+        return bool(self.structure_contacts)
 
     @property
     def any_weight_on_wheels(self) -> bool:

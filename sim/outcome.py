@@ -107,12 +107,14 @@ class LandingMonitor:
         self.touchdown: Touchdown | None = None
         self.stop: Stop | None = None
         self.structure_contact = False
+        self.structure_contact_parts: tuple[str, ...] = ()
         self.left_paved_surface = False
         self.max_abs_y_on_ground_m = 0.0
 
     def observe(self, state: AircraftState) -> None:
-        if state.structure_contact:
+        if state.structure_contact and not self.structure_contact:
             self.structure_contact = True
+            self.structure_contact_parts = state.structure_contacts
         if state.any_weight_on_wheels:
             if self.touchdown is None:
                 self.touchdown = Touchdown(
@@ -139,7 +141,10 @@ def classify(*, monitor: LandingMonitor, ended_by: str) -> Outcome:
     td = monitor.touchdown
     if monitor.structure_contact or (td is not None and td.sink_rate_mps > lim.crash_sink_mps):
         return Outcome.CRASHED
-    if ended_by == "go_around" and td is None:
+    if ended_by == "go_around":
+        # A touch-and-go is still a go-around, unless the touch itself was hard.
+        if td is not None and td.sink_rate_mps > lim.limit_sink_mps:
+            return Outcome.HARD_LANDING
         return Outcome.GO_AROUND
     if ended_by == "timeout" or td is None:
         return Outcome.TIMEOUT

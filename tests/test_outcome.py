@@ -48,3 +48,9 @@ def test_no_touchdown():
     m = LandingMonitor(limits=_limits(), wheel_half_track_m=0.35)
     assert classify(monitor=m, ended_by="go_around") is Outcome.GO_AROUND
     assert classify(monitor=m, ended_by="timeout") is Outcome.TIMEOUT
+
+
+def test_touch_and_go_is_a_go_around_unless_hard():
+    assert classify(monitor=_monitor(), ended_by="go_around") is Outcome.GO_AROUND
+    assert classify(monitor=_monitor(sink=2.3), ended_by="go_around") is Outcome.HARD_LANDING
+    assert classify(monitor=_monitor(structure=True), ended_by="go_around") is Outcome.CRASHED

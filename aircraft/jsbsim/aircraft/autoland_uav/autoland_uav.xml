@@ -218,6 +218,10 @@
   </flight_control>
 
   <aerodynamics>
+    <!-- Lift, pitching moment, induced and stall drag scale with the dynamic pressure of the flow
+         in the plane of symmetry (aero/qbarUW-psf = qbar cos^2 beta): the [BM] coefficients hold
+         for small sideslip, and with the total qbar a strong crosswind at low groundspeed would
+         push the aircraft along with a lift force tilted by an ill-defined alpha. -->
     <!-- Induced-drag factor 1 / (pi e AR), e = 0.9 [BM], AR = b^2 / S = 15.245. -->
     <function name="aero/induced-drag-factor">
       <description> 1/(pi e AR) times the ground-effect factor [MCC] </description>
@@ -248,12 +252,12 @@
       </function>
       <function name="aero/force/drag_induced">
         <description> Induced drag CL^2/(pi e AR) [BM eq. 4.11], reduced in ground effect [MCC] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <property> aero/cl-squared </property> <property> aero/induced-drag-factor </property> </product>
       </function>
       <function name="aero/force/drag_stall">
         <description> Separated-flow drag, flat plate 2 sin^2(alpha) blended in by [BM] sigma (aero_tables.py) </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <table>
             <independentVar lookup="row"> aero/alpha-rad </independentVar>
             <tableData>
@@ -328,7 +332,7 @@
     <axis name="LIFT">
       <function name="aero/force/lift_alpha">
         <description> CL(alpha): CL0 = 0.23, CL_alpha = 5.61 [BM], blended to a flat plate by [BM] eq. 4.10, M = 50, alpha0 = 0.25 rad [SEL] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <table>
             <independentVar lookup="row"> aero/alpha-rad </independentVar>
             <tableData>
@@ -367,7 +371,7 @@
       </function>
       <function name="aero/force/lift_flap">
         <description> Plain-flap lift increment 0.5 at full flap [RAY eq. 12.21], fading out in separated flow </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <property> fcs/flap-pos-norm </property>
           <table>
             <independentVar lookup="row"> aero/alpha-rad </independentVar>
@@ -397,12 +401,12 @@
       </function>
       <function name="aero/force/lift_pitch_rate">
         <description> CL_q = 7.95 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <property> aero/ci2vel </property> <property> velocities/q-aero-rad_sec </property> <value> 7.95 </value> </product>
       </function>
       <function name="aero/force/lift_elevator">
         <description> CL_de = 0.13 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property>
           <property> fcs/elevator-pos-rad </property> <value> 0.13 </value> </product>
       </function>
     </axis>
@@ -438,22 +442,22 @@
     <axis name="PITCH">
       <function name="aero/moment/pitch_zero">
         <description> Cm0 = 0.0135 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
           <value> 0.0135 </value> </product>
       </function>
       <function name="aero/moment/pitch_alpha">
         <description> Cm_alpha = -2.74 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
           <property> aero/alpha-rad </property> <value> -2.74 </value> </product>
       </function>
       <function name="aero/moment/pitch_damping">
         <description> Cm_q = -38.21 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
           <property> aero/ci2vel </property> <property> velocities/q-aero-rad_sec </property> <value> -38.21 </value> </product>
       </function>
       <function name="aero/moment/pitch_elevator">
         <description> Cm_de = -0.99 [BM] </description>
-        <product> <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
+        <product> <property> aero/qbarUW-psf </property> <property> metrics/Sw-sqft </property> <property> metrics/cbarw-ft </property>
           <property> fcs/elevator-pos-rad </property> <value> -0.99 </value> </product>
       </function>
     </axis>
