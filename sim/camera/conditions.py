@@ -1,0 +1,382 @@
+"""Imaging conditions of the seed paper, applied to rendered frames.
+
+Each condition is a function of the image, the camera pose (and, for motion
+blur, the aircraft's motion), deterministic given the run's
+``numpy.random.Generator``.  They are applied in the order listed in
+``imaging.conditions``.  Physical ones work on linear radiance (sRGB decoded
+exactly with a look-up table); the pipeline converts between the encoded
+8-bit image and a float32 linear image only when the domain changes, and
+clips at 1.0 (the sensor's full well) only when it re-encodes, so stacked
+linear conditions combine as light does before the sensor.
+
+========================  ===================================================================
+condition                 what it does (parameters in ``[imaging]``)
+========================  ===================================================================
+normal                    nothing
+high_exposure             radiance x 2**high_exposure_ev, then clip (sensor saturates)
+low_exposure              radiance x 2**low_exposure_ev (negative EV)
+dim                       radiance x dim_light_fraction, saturation reduced by dim_desaturation
+glare                     the sun's specular reflection off the ground: a lobe of
+                          glare_strength x white around the mirror direction of the sun
+                          (angular 1/e radius glare_lobe_deg), on ground pixels only,
+                          plus glare_veil everywhere; washes out white markings inside it
+dark_gradient             radiance x 2**(dark_gradient_ev * r), r = 0..1 across the image
+light_gradient            the same with light_gradient_ev; direction gradient_direction_deg
+lens_flare                ghosts on the line through the sun's image and the image centre,
+                          coloured by flare_palette (red by default), plus a halo at the sun;
+                          fades out once the sun is flare_falloff_deg outside the view.
+                          Ghost positions, sizes and colours are drawn once from the Generator
+motion_blur               average of the image warped to the camera poses during an exposure of
+                          motion_blur_exposure_s centred on the frame time, extrapolated from
+                          the aircraft's true body rates and velocity; the warp treats the
+                          scene as the ground plane z = 0 (and the sky as infinitely far),
+                          exact for everything but the occluder boxes
+noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
+                          independently to every pixel and channel of the encoded image
+                          (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped
+occlusion                 real geometry (boxes) in the scene, see sim/camera/scene.py
+========================  ===================================================================
+"""
+from __future__ import annotations
+
+import colorsys
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sim.camera_params import ImagingParams
+from vision.camera_model import PinholeCamera
+
+SRGB_KNEE_LINEAR = 0.0031308
+GLARE_TINT = np.array([1.0, 0.97, 0.90], dtype=np.float32)   # the sun's reflection is slightly warm
+HALO_TINT = np.array([1.0, 0.95, 0.85], dtype=np.float32)
+GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated (it is smooth)
+FLARE_GRID_PX = 4            # ghosts computed every 4 px (soft-edged discs and rings)
+MOTION_GRID_PX = 8           # warp maps computed every 8 px (smooth except at the horizon, where both agree)
+MIN_BLUR_PX = 0.25           # below this much image motion the frame is left sharp
+
+FLARE_PALETTES = {
+    "red": ((1.0, 0.12, 0.08), (1.0, 0.30, 0.10), (0.95, 0.10, 0.30), (1.0, 0.45, 0.20), (0.35, 0.55, 1.0)),
+    "white": ((1.0, 1.0, 1.0), (0.95, 0.95, 1.0)),
+    "red_blue": ((1.0, 0.15, 0.10), (0.20, 0.35, 1.0)),
+}
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rotation_from_vector(w: np.ndarray) -> np.ndarray:
+    """exp([w]x), Rodrigues' formula."""
+    th = float(np.linalg.norm(w))
+    if th < 1e-12:
+        return np.eye(3) + skew(w)
+    k = skew(np.asarray(w) / th)
+    return np.eye(3) + math.sin(th) * k + (1.0 - math.cos(th)) * (k @ k)
+
+
+def srgb_decode_lut() -> np.ndarray:
+    c = np.arange(256, dtype=np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def gain_lut(gain: float) -> np.ndarray:
+    """8-bit LUT: decode sRGB, multiply linear radiance by ``gain``, clip at full scale, re-encode."""
+    lin = np.minimum(srgb_decode_lut().astype(np.float64) * gain, 1.0)
+    enc = np.where(lin <= SRGB_KNEE_LINEAR, 12.92 * lin, 1.055 * lin ** (1.0 / 2.4) - 0.055)
+    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+
+
+def encode_linear(lin: np.ndarray) -> np.ndarray:
+    """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1 (exact piecewise sRGB curve)."""
+    clipped = cv2.min(cv2.max(lin, 0.0), 1.0)
+    powed = cv2.pow(clipped, 1.0 / 2.4)
+    out = cv2.convertScaleAbs(powed, alpha=1.055 * 255.0, beta=-0.055 * 255.0)
+    dark = clipped < SRGB_KNEE_LINEAR
+    if dark.any():
+        out[dark] = np.round(clipped[dark] * (12.92 * 255.0)).astype(np.uint8)
+    return out
+
+
+@dataclass(frozen=True)
+class Ghost:
+    t_along: float         # position on the line centre -> sun: 0 = image centre, 1 = the sun's image
+    radius_frac: float     # radius as a fraction of the image diagonal
+    ring: bool             # a ring instead of a filled disc
+    weight: float          # relative brightness
+    rgb: tuple[float, float, float]
+
+
+def draw_ghosts(*, rng: np.random.Generator, count: int, palette: str) -> tuple[Ghost, ...]:
+    """Lens ghosts, drawn once per run (a lens's ghosts are fixed by its design)."""
+    ghosts = []
+    for k in range(count):
+        t = float(rng.uniform(-1.6, 1.4))
+        if abs(t - 1.0) < 0.15:          # keep ghosts off the sun's own halo
+            t -= 0.3
+        if palette == "rainbow":
+            rgb = colorsys.hsv_to_rgb(k / count, 0.8, 1.0)
+        else:
+            colours = FLARE_PALETTES[palette]
+            base = colours[0] if (palette == "red" and k % 3 != 2) else colours[int(rng.integers(len(colours)))]
+            rgb = tuple(float(np.clip(c + rng.normal(0.0, 0.05), 0.0, 1.0)) for c in base)
+        ghosts.append(Ghost(t_along=t, radius_frac=float(rng.uniform(0.015, 0.08)), ring=bool(rng.random() < 0.3),
+                            weight=float(rng.uniform(0.35, 1.0)), rgb=tuple(rgb)))
+    return tuple(ghosts)
+
+
+class ImagingPipeline:
+    """Applies the imaging conditions of one run to rendered frames.
+
+    One instance per run: it holds the Generator (noise), the lens ghosts and
+    per-size caches (look-up tables, gradient maps, pixel grids).
+    """
+
+    def __init__(self, *, imaging: ImagingParams, camera: PinholeCamera, sun_dir_runway: np.ndarray,
+                 rng: np.random.Generator):
+        self.imaging = imaging
+        self.camera = camera
+        self.sun_dir_runway = np.asarray(sun_dir_runway, dtype=np.float64)
+        self.rng = rng
+        self.ghosts = draw_ghosts(rng=rng, count=imaging.flare_ghosts, palette=imaging.flare_palette)
+        self._decode = srgb_decode_lut()
+        self._luts: dict[float, np.ndarray] = {}
+        self._gradients: dict[float, np.ndarray] = {}
+        self._noise_buf: np.ndarray | None = None
+        self._K_inv = np.linalg.inv(camera.K)
+        h, w = camera.height_px, camera.width_px
+        self.shape = (h, w, 3)
+
+    # --- schedule ------------------------------------------------------------------------------
+
+    def conditions_at(self, *, p_cam_runway_m: np.ndarray, t_s: float) -> tuple[str, ...]:
+        """The conditions in force for a camera at ``p_cam_runway_m`` at time ``t_s`` (imaging.schedule)."""
+        base = tuple(self.imaging.conditions)
+        sch = self.imaging.schedule
+        if not sch.enabled:
+            return base
+        height_m = -float(p_cam_runway_m[2])
+        dist_m = float(np.linalg.norm(p_cam_runway_m))
+        if height_m < sch.below_height_m and dist_m < sch.within_distance_m and t_s >= sch.after_time_s:
+            return tuple(sch.conditions) if sch.mode == "replace" else base + tuple(sch.conditions)
+        return base
+
+    # --- the chain -----------------------------------------------------------------------------
+
+    def apply(self, image_rgb: np.ndarray, *, conditions: tuple[str, ...], R_cam_to_runway: np.ndarray,
+              p_cam_runway_m: np.ndarray, state=None) -> np.ndarray:
+        """The image under ``conditions`` (uint8 RGB in, uint8 RGB out).
+
+        ``state`` (an :class:`sim.messages.AircraftState`) supplies the motion for
+        motion_blur; without it motion_blur leaves the frame sharp.
+        """
+        if image_rgb.shape != self.shape or image_rgb.dtype != np.uint8:
+            raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
+                             f"render at the camera's resolution")
+        img, lin = image_rgb, None
+        im = self.imaging
+        for cond in conditions:
+            if cond == "normal":
+                continue
+            if cond in ("high_exposure", "low_exposure"):
+                ev = im.high_exposure_ev if cond == "high_exposure" else im.low_exposure_ev
+                if lin is not None:
+                    lin *= np.float32(2.0 ** ev)
+                else:
+                    img = cv2.LUT(img, self._gain_lut(2.0 ** ev))
+                continue
+            if cond == "noise":
+                if lin is not None:
+                    img, lin = encode_linear(lin), None
+                img = self._noise(img)
+                continue
+            if lin is None:
+                lin = cv2.LUT(img, self._decode)
+            if cond == "dim":
+                lin = self._dim(lin)
+            elif cond == "glare":
+                lin = self._glare(lin, R_cam_to_runway=R_cam_to_runway)
+            elif cond in ("dark_gradient", "light_gradient"):
+                ev = im.dark_gradient_ev if cond == "dark_gradient" else im.light_gradient_ev
+                lin = cv2.multiply(lin, self._gradient(ev))
+            elif cond == "lens_flare":
+                lin = self._lens_flare(lin, R_cam_to_runway=R_cam_to_runway)
+            elif cond == "motion_blur":
+                if state is not None:
+                    lin = self._motion_blur(lin, state=state)
+            else:
+                raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
+        if lin is not None:
+            img = encode_linear(lin)
+        return img
+
+    # --- conditions ----------------------------------------------------------------------------
+
+    def _gain_lut(self, gain: float) -> np.ndarray:
+        if gain not in self._luts:
+            self._luts[gain] = gain_lut(gain)
+        return self._luts[gain]
+
+    def _dim(self, lin: np.ndarray) -> np.ndarray:
+        f, d = self.imaging.dim_light_fraction, self.imaging.dim_desaturation
+        w = np.array([0.2126, 0.7152, 0.0722])       # Rec. 709 luminance of linear sRGB
+        M = f * ((1.0 - d) * np.eye(3) + d * np.outer(np.ones(3), w))
+        return cv2.transform(lin, M.astype(np.float32))
+
+    def gradient_map(self, ev: float) -> np.ndarray:
+        """(H, W, 3) float32 gain 2**(ev * r), r = 0 at one image edge and 1 at the opposite one."""
+        h, w = self.camera.height_px, self.camera.width_px
+        th = math.radians(self.imaging.gradient_direction_deg)
+        u = np.arange(w, dtype=np.float64) + 0.5 - w / 2.0
+        v = np.arange(h, dtype=np.float64) + 0.5 - h / 2.0
+        proj = np.cos(th) * u[None, :] + np.sin(th) * v[:, None]
+        extent = abs(np.cos(th)) * w / 2.0 + abs(np.sin(th)) * h / 2.0
+        r = (proj / extent + 1.0) / 2.0
+        g = (2.0 ** (ev * r)).astype(np.float32)
+        return np.repeat(g[:, :, None], 3, axis=2)
+
+    def _gradient(self, ev: float) -> np.ndarray:
+        if ev not in self._gradients:
+            self._gradients[ev] = self.gradient_map(ev)
+        return self._gradients[ev]
+
+    def _coarse_rays(self, *, step_px: int, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+        """Unit ray directions (runway frame) at pixel centres 8i+4 (for step 8), and the coarse grid shape.
+
+        Sampled so that ``cv2.resize(coarse, (W, H), INTER_LINEAR)`` interpolates
+        them back onto the full-resolution pixel centres.
+        """
+        h, w = self.camera.height_px, self.camera.width_px
+        hc, wc = h // step_px, w // step_px
+        u = (np.arange(wc) + 0.5) * step_px
+        v = (np.arange(hc) + 0.5) * step_px
+        uu, vv = np.meshgrid(u, v)
+        pix = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
+        d = pix @ (R_cam_to_runway @ self._K_inv).T
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        return d, (hc, wc)
+
+    def _glare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
+        im = self.imaging
+        mirror = self.sun_dir_runway * np.array([1.0, 1.0, -1.0])      # the sun reflected in the ground plane
+        d, _ = self._coarse_rays(step_px=GLARE_GRID_PX, R_cam_to_runway=R_cam_to_runway)
+        ang = np.arccos(np.clip(d @ mirror, -1.0, 1.0))
+        ground = np.clip(d[..., 2] / 0.01, 0.0, 1.0)                    # only rays that hit the ground (z down)
+        lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
+        coarse = (lobe[..., None] * GLARE_TINT).astype(np.float32)
+        full = cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), interpolation=cv2.INTER_LINEAR)
+        return cv2.add(lin, full)
+
+    def sun_image_px(self, *, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray | None, float]:
+        """The sun's pixel position (None if behind the camera) and a flare visibility 0..1.
+
+        Visibility is 1 with the sun inside the image and falls linearly to 0 as
+        the sun's angular distance from the nearest image point reaches
+        flare_falloff_deg.
+        """
+        s_cam = R_cam_to_runway.T @ self.sun_dir_runway
+        if s_cam[2] <= 1e-3:
+            return None, 0.0
+        uv = (self.camera.K @ (s_cam / s_cam[2]))[:2]
+        w, h = self.camera.width_px, self.camera.height_px
+        nearest = np.array([min(max(uv[0], 0.0), w), min(max(uv[1], 0.0), h), 1.0])
+        ray = self._K_inv @ nearest
+        ang = math.degrees(math.acos(float(np.clip(ray @ s_cam / np.linalg.norm(ray), -1.0, 1.0))))
+        return uv, max(0.0, 1.0 - ang / self.imaging.flare_falloff_deg)
+
+    def flare_map(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray | None:
+        """(H, W, 3) float32 linear radiance of the flare, or None when the sun is too far out of view."""
+        sun_uv, vis = self.sun_image_px(R_cam_to_runway=R_cam_to_runway)
+        if sun_uv is None or vis <= 0.0:
+            return None
+        h, w = self.camera.height_px, self.camera.width_px
+        step = FLARE_GRID_PX
+        hc, wc = h // step, w // step
+        uu, vv = np.meshgrid((np.arange(wc) + 0.5) * step, (np.arange(hc) + 0.5) * step)
+        diag = math.hypot(w, h)
+        centre = np.array([w / 2.0, h / 2.0])
+        acc = np.zeros((hc, wc, 3), dtype=np.float64)
+        strength = self.imaging.flare_strength * vis
+        halo_r = 0.06 * diag
+        rr2 = (uu - sun_uv[0]) ** 2 + (vv - sun_uv[1]) ** 2
+        acc += (2.0 * strength * np.exp(-rr2 / (halo_r ** 2)))[..., None] * HALO_TINT
+        for g in self.ghosts:
+            p = centre + g.t_along * (sun_uv - centre)
+            rad = g.radius_frac * diag
+            r = np.sqrt((uu - p[0]) ** 2 + (vv - p[1]) ** 2) / rad
+            if g.ring:
+                prof = np.clip(1.0 - np.abs(r - 0.85) / 0.15, 0.0, 1.0)
+            else:
+                prof = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
+            acc += (strength * g.weight * prof)[..., None] * np.asarray(g.rgb)
+        return cv2.resize(acc.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+
+    def _lens_flare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
+        flare = self.flare_map(R_cam_to_runway=R_cam_to_runway)
+        return lin if flare is None else cv2.add(lin, flare)
+
+    def _camera_pose_at(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Camera pose ``dt_s`` after the state's time, extrapolated at constant body rates and velocity."""
+        R_body = np.asarray(state.R_body_to_runway) @ rotation_from_vector(np.asarray(state.omega_body_radps) * dt_s)
+        p_body = np.asarray(state.p_runway_m) + np.asarray(state.v_runway_mps) * dt_s
+        return self.camera.pose_in_runway(R_body_to_runway=R_body, p_body_runway_m=p_body)
+
+    def warp_to_mid_exposure(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """cv2.remap maps (x, y; full resolution, pixel-index units) from the image ``dt_s`` off mid-exposure
+        to the mid-exposure image: pixel (i, j) of the image at mid + dt sees what the mid image shows at
+        (map_x[j, i], map_y[j, i]).  Ground plane z = 0 below the horizon, points at infinity above it."""
+        R0, p0 = self._camera_pose_at(state=state, dt_s=0.0)
+        Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
+        d, (hc, wc) = self._coarse_rays(step_px=MOTION_GRID_PX, R_cam_to_runway=Rk)
+        ground = d[..., 2] > 1e-6
+        t = np.where(ground, -pk[2] / np.where(ground, d[..., 2], 1.0), 0.0)
+        pts_rel = np.where(ground[..., None], pk + t[..., None] * d - p0, d)   # ground: point - p0; sky: direction
+        c = pts_rel @ R0                                                       # into camera-0 axes (R0^T x)
+        K = self.camera.K
+        z = np.maximum(c[..., 2], 1e-9)
+        u = K[0, 0] * c[..., 0] / z + K[0, 2] - 0.5
+        v = K[1, 1] * c[..., 1] / z + K[1, 2] - 0.5
+        size = (self.camera.width_px, self.camera.height_px)
+        map_x = cv2.resize(u.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+        map_y = cv2.resize(v.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+        return map_x, map_y
+
+    def blur_extent_px(self, *, state) -> float:
+        """Largest image motion (pixels) between the start and the end of the exposure."""
+        half = self.imaging.motion_blur_exposure_s / 2.0
+        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
+        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
+        return float(np.sqrt((ax - bx) ** 2 + (ay - by) ** 2).max())
+
+    def _motion_blur(self, lin: np.ndarray, *, state) -> np.ndarray:
+        half = self.imaging.motion_blur_exposure_s / 2.0
+        if half <= 0.0:
+            return lin
+        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
+        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
+        extent = float(cv2.magnitude(ax - bx, ay - by).max())
+        if extent < MIN_BLUR_PX:
+            return lin
+        n = int(min(self.imaging.motion_blur_max_samples, max(2, math.ceil(extent) + 1)))
+        acc = np.zeros_like(lin)
+        for k in range(n):
+            a = k / (n - 1)
+            mx = cv2.addWeighted(ax, 1.0 - a, bx, a, 0.0)
+            my = cv2.addWeighted(ay, 1.0 - a, by, a, 0.0)
+            cv2.add(acc, cv2.remap(lin, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE), dst=acc)
+        acc *= np.float32(1.0 / n)
+        return acc
+
+    def _noise(self, img: np.ndarray) -> np.ndarray:
+        a = self.imaging.noise_amplitude_dn
+        if a <= 0.0:
+            return img
+        if self._noise_buf is None:
+            self._noise_buf = np.empty(self.shape, dtype=np.float32)
+        buf = self._noise_buf
+        self.rng.random(out=buf, dtype=np.float32)
+        buf *= np.float32(2.0 * a)
+        buf -= np.float32(a)
+        return cv2.add(img, buf, dtype=cv2.CV_8U)

@@ -1,0 +1,141 @@
+"""The onboard camera: one pyrender scene and one offscreen renderer per run.
+
+The scene (sim/camera/scene.py) is uploaded once.  Per frame only two node
+poses change: the camera, and the sky sphere, which follows the camera like a
+skybox so that the horizon is the true horizon.  Rendering uses flat shading
+(the diffuse sun and sky light is baked into the scene) with back-face culling
+off, and reads back only the colour buffer: pyrender 0.1.45 has no
+colour-only flag and always reads and linearises the depth buffer, which costs
+more than the rasterisation itself on Mesa's software rasteriser, so
+:func:`_install_color_only_readback` replaces that one read-back method on our
+renderer instance (nothing in site-packages is edited).
+"""
+from __future__ import annotations
+
+import types
+
+import numpy as np
+
+from sim.camera.conditions import ImagingPipeline
+from sim.camera.gl import RenderError, import_pyrender, make_offscreen_renderer
+from sim.camera.scene import SceneGeometry, build_scene_geometry
+from sim.camera_params import CameraParams, ImagingParams
+from sim.messages import AircraftState, CameraFrame, frozen_array
+from vision.camera_model import PinholeCamera, gl_pose_from_cv
+
+
+def _read_color_only(self, scene, flags):
+    """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth."""
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGB,
+                           GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
+    width, height = self._main_fb_dims[0], self._main_fb_dims[1]
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
+    glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
+    buf = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
+    color = np.frombuffer(buf, dtype=np.uint8).reshape((height, width, 3))
+    return np.ascontiguousarray(color[::-1]), None
+
+
+def _install_color_only_readback(offscreen) -> bool:
+    """Skip the depth read-back of this OffscreenRenderer (pyrender 0.1.45 internals); False if not possible."""
+    inner = getattr(offscreen, "_renderer", None)
+    if inner is None or not hasattr(inner, "_read_main_framebuffer") or not hasattr(inner, "_main_fb_ms"):
+        return False
+    inner._read_main_framebuffer = types.MethodType(_read_color_only, inner)
+    return True
+
+
+def _to_pyrender_mesh(pyrender, prim, textures: dict, texture_cache: dict):
+    if prim.texture is not None:
+        if prim.texture not in texture_cache:
+            texture_cache[prim.texture] = pyrender.Texture(source=textures[prim.texture], source_channels="RGB")
+        material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
+                                                      baseColorTexture=texture_cache[prim.texture],
+                                                      metallicFactor=0.0, roughnessFactor=1.0)
+        p = pyrender.Primitive(positions=prim.positions_runway_m.astype(np.float32), indices=prim.indices,
+                               texcoord_0=prim.uv.astype(np.float32), material=material)
+    else:
+        material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0,
+                                                      roughnessFactor=1.0)
+        colors = np.column_stack([prim.colors_srgb, np.ones(len(prim.colors_srgb))]).astype(np.float32)
+        p = pyrender.Primitive(positions=prim.positions_runway_m.astype(np.float32), indices=prim.indices,
+                               color_0=colors, material=material)
+    return pyrender.Mesh(primitives=[p], name=prim.name)
+
+
+class CameraRenderer:
+    """Renders the onboard camera's view of the runway and applies the imaging conditions.
+
+    Takes the scenario's camera, imaging and runway parameters and the run's
+    Generator (used for the procedural textures, the lens ghosts and the
+    noise).  ``render(state)`` returns a :class:`CameraFrame`;
+    ``render_view(...)`` the plain rendered image of a camera pose.
+    Close it (or use it as a context manager) to free the OpenGL context.
+    """
+
+    def __init__(self, *, camera: CameraParams, imaging: ImagingParams, runway, rng: np.random.Generator):
+        self.params = camera
+        self.imaging = imaging
+        self.camera = PinholeCamera.from_params(camera)
+        self.geometry: SceneGeometry = build_scene_geometry(runway=runway, imaging=imaging, camera=camera, rng=rng)
+        self.pipeline = ImagingPipeline(imaging=imaging, camera=self.camera,
+                                        sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
+        pyrender = import_pyrender()
+        self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.SKIP_CULL_FACES
+        self._scene = pyrender.Scene(bg_color=[*imaging.scene.haze_rgb, 1.0], ambient_light=[0.0, 0.0, 0.0])
+        cache: dict = {}
+        for prim in self.geometry.static:
+            self._scene.add(_to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache))
+        sky = pyrender.Mesh(primitives=[_to_pyrender_mesh(pyrender, p, {}, cache).primitives[0]
+                                        for p in self.geometry.sky], name="sky")
+        self._sky_node = self._scene.add(sky, pose=np.eye(4))
+        K = self.camera.K
+        cam = pyrender.IntrinsicsCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], znear=camera.near_m,
+                                        zfar=camera.far_m)
+        self._cam_node = self._scene.add(cam, pose=np.eye(4))
+        self._renderer = make_offscreen_renderer(width_px=camera.width, height_px=camera.height)
+        self.color_only_readback = _install_color_only_readback(self._renderer)
+
+    @classmethod
+    def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":
+        return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng)
+
+    def render_view(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray) -> np.ndarray:
+        """The rendered (H, W, 3) uint8 RGB image of a camera pose, without imaging conditions."""
+        if self._renderer is None:
+            raise RenderError("this CameraRenderer has been closed; create a new one to render")
+        self._scene.set_pose(self._cam_node, gl_pose_from_cv(np.asarray(R_cam_to_runway), np.asarray(p_cam_runway_m)))
+        sky_pose = np.eye(4)
+        sky_pose[:3, 3] = p_cam_runway_m
+        self._scene.set_pose(self._sky_node, sky_pose)
+        color, _depth = self._renderer.render(self._scene, flags=self._flags)
+        return color
+
+    def render(self, state: AircraftState, *, conditions: tuple[str, ...] | None = None) -> CameraFrame:
+        """The camera frame seen from the aircraft's true pose, under the scheduled imaging conditions.
+
+        ``conditions`` overrides the scenario's conditions and schedule (e.g. ``()`` for a clean render).
+        """
+        R_cam, p_cam = self.camera.pose_in_runway(R_body_to_runway=np.asarray(state.R_body_to_runway),
+                                                  p_body_runway_m=np.asarray(state.p_runway_m))
+        image = self.render_view(R_cam_to_runway=R_cam, p_cam_runway_m=p_cam)
+        if conditions is None:
+            conditions = self.pipeline.conditions_at(p_cam_runway_m=p_cam, t_s=state.t_s)
+        image = self.pipeline.apply(image, conditions=conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam,
+                                    state=state)
+        image.flags.writeable = False
+        return CameraFrame(tick=state.tick, t_s=state.t_s, image_rgb=image, p_cam_runway_m=frozen_array(p_cam, (3,)),
+                           R_cam_to_runway=frozen_array(R_cam, (3, 3)))
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.delete()
+            self._renderer = None
+
+    def __enter__(self) -> "CameraRenderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
