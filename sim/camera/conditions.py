@@ -91,7 +91,7 @@ def gain_lut(gain: float) -> np.ndarray:
 
 def encode_linear(lin: np.ndarray) -> np.ndarray:
     """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1 (exact piecewise sRGB curve)."""
-    clipped = cv2.min(cv2.max(lin, 0.0), 1.0)
+    clipped = np.clip(lin, 0.0, 1.0)   # (cv2.min with a scalar would clip only the first channel)
     powed = cv2.pow(clipped, 1.0 / 2.4)
     out = cv2.convertScaleAbs(powed, alpha=1.055 * 255.0, beta=-0.055 * 255.0)
     dark = clipped < SRGB_KNEE_LINEAR

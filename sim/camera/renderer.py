@@ -86,11 +86,16 @@ class CameraRenderer:
         self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.SKIP_CULL_FACES
         self._scene = pyrender.Scene(bg_color=[*imaging.scene.haze_rgb, 1.0], ambient_light=[0.0, 0.0, 0.0])
         cache: dict = {}
+        self._meshes: dict[str, list] = {}
         for prim in self.geometry.static:
-            self._scene.add(_to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache))
+            mesh = _to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache)
+            layer = "occluders" if prim.name.startswith("occluder_") else prim.name
+            self._meshes.setdefault(layer, []).append(mesh)
+            self._scene.add(mesh)
         sky = pyrender.Mesh(primitives=[_to_pyrender_mesh(pyrender, p, {}, cache).primitives[0]
                                         for p in self.geometry.sky], name="sky")
         self._sky_node = self._scene.add(sky, pose=np.eye(4))
+        self._meshes["sky"] = [sky]
         K = self.camera.K
         cam = pyrender.IntrinsicsCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], znear=camera.near_m,
                                         zfar=camera.far_m)
@@ -101,6 +106,18 @@ class CameraRenderer:
     @classmethod
     def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":
         return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng)
+
+    @property
+    def layers(self) -> tuple[str, ...]:
+        """Names of the scene's layers: terrain, pavement, markings, markers, occluders (if any), sky."""
+        return tuple(self._meshes)
+
+    def set_layer_visible(self, layer: str, visible: bool) -> None:
+        """Show or hide one layer (e.g. render without the markers to get the background for ground truth)."""
+        if layer not in self._meshes:
+            raise KeyError(f"no scene layer {layer!r}; layers are {', '.join(self._meshes)}")
+        for mesh in self._meshes[layer]:
+            mesh.is_visible = visible
 
     def render_view(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray) -> np.ndarray:
         """The rendered (H, W, 3) uint8 RGB image of a camera pose, without imaging conditions."""
