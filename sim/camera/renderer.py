@@ -47,6 +47,30 @@ def _install_color_only_readback(offscreen) -> bool:
     return True
 
 
+def _delete_offscreen(offscreen) -> None:
+    """Delete an OffscreenRenderer without terminating the process-wide EGL display.
+
+    pyrender's own delete() calls eglTerminate, which destroys every other live
+    context on the same display (a second CameraRenderer in the process would
+    then fail).  Destroy only this context; the display stays initialised until
+    the process exits.
+    """
+    platform = getattr(offscreen, "_platform", None)
+    if platform is None or not hasattr(platform, "_egl_context"):
+        offscreen.delete()
+        return
+    from OpenGL.EGL import eglDestroyContext
+    platform.make_current()
+    offscreen._renderer.delete()
+    if platform._egl_context is not None:
+        eglDestroyContext(platform._egl_display, platform._egl_context)
+        platform._egl_context = None
+    # OffscreenRenderer.__del__ calls delete() again, which would terminate the display: leave it nothing to do.
+    platform._egl_display = None
+    offscreen._renderer = None
+    offscreen._platform = None
+
+
 def _to_pyrender_mesh(pyrender, prim, textures: dict, texture_cache: dict):
     if prim.texture is not None:
         if prim.texture not in texture_cache:
@@ -147,8 +171,9 @@ class CameraRenderer:
                            R_cam_to_runway=frozen_array(R_cam, (3, 3)))
 
     def close(self) -> None:
+        """Free this renderer's OpenGL resources and context."""
         if self._renderer is not None:
-            self._renderer.delete()
+            _delete_offscreen(self._renderer)
             self._renderer = None
 
     def __enter__(self) -> "CameraRenderer":

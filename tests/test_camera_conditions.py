@@ -1,0 +1,222 @@
+"""Each imaging condition changes the image the way it claims.
+
+Small images (320x240) unless stated: every check here is a statistic over
+the frame or a region of it, which does not depend on the resolution.  The
+scene is rendered once per module and the conditions are applied to that
+frame through the pipeline (so the same pixels are compared with and
+without each condition).
+"""
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from camera_helpers import laplacian_energy, scenario_with
+from sim.camera.approach import approach_state, make_state
+from sim.camera.conditions import encode_linear, gain_lut, srgb_decode_lut
+from sim.camera.renderer import CameraRenderer
+
+W, H = 320, 240
+SUN_IN_VIEW = ("imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=5")      # runway heading is 0
+SUN_AHEAD_GLARE = ("imaging.sun_azimuth_deg=0", "imaging.sun_elevation_deg=16")  # reflection on the optical axis
+
+
+@pytest.fixture(scope="module")
+def rig():
+    scenario = scenario_with(*SUN_IN_VIEW, width=W, height=H)
+    renderer = CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(11))
+    state = approach_state(scenario, distance_m=60.0)
+    base = renderer.render(state, conditions=())
+    yield scenario, renderer, state, base
+    renderer.close()
+
+
+def apply(renderer, frame, conditions, state=None):
+    return renderer.pipeline.apply(frame.image_rgb, conditions=conditions, R_cam_to_runway=frame.R_cam_to_runway,
+                                   p_cam_runway_m=frame.p_cam_runway_m, state=state)
+
+
+def luminance(img):
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY).astype(np.float64)
+
+
+def test_camera_srgb_round_trip_is_exact():
+    codes = np.arange(256, dtype=np.uint8).reshape(16, 16, 1).repeat(3, axis=2)
+    lin = cv2.LUT(codes, srgb_decode_lut())
+    assert np.array_equal(encode_linear(lin), codes)
+    assert np.array_equal(gain_lut(1.0), np.arange(256, dtype=np.uint8))
+
+
+def test_camera_normal_leaves_the_frame_alone(rig):
+    _, renderer, _, base = rig
+    assert np.array_equal(apply(renderer, base, ("normal",)), base.image_rgb)
+
+
+def test_camera_high_exposure_brightens_and_clips(rig):
+    scenario, renderer, _, base = rig
+    out = apply(renderer, base, ("high_exposure",))
+    assert luminance(out).mean() > luminance(base.image_rgb).mean() + 20
+    sat_before = (base.image_rgb == 255).any(axis=2).mean()
+    sat_after = (out == 255).any(axis=2).mean()
+    assert sat_after > sat_before + 0.2       # the sky and the white paint saturate at +2 EV
+    # physically: an sRGB code of 0.5 linear radiance (188) doubled per EV clips at +1 EV
+    assert gain_lut(2.0 ** scenario.imaging.high_exposure_ev)[188] == 255
+
+
+def test_camera_low_exposure_and_dim_darken(rig):
+    scenario, renderer, _, base = rig
+    m0 = luminance(base.image_rgb).mean()
+    low = apply(renderer, base, ("low_exposure",))
+    dim = apply(renderer, base, ("dim",))
+    assert luminance(low).mean() < 0.7 * m0
+    assert luminance(dim).mean() < 0.7 * m0
+    # dim also desaturates: the chroma (max - min channel) falls more than in proportion to brightness
+    def chroma(img):
+        f = img.astype(np.float64)
+        return (f.max(axis=2) - f.min(axis=2)).mean() / max(f.mean(), 1e-9)
+    assert chroma(dim) < chroma(low)
+    # EV is exact in linear radiance: -2 EV quarters a mid-grey pixel's radiance
+    lut = gain_lut(2.0 ** scenario.imaging.low_exposure_ev)
+    dec = srgb_decode_lut()
+    assert dec[lut[188]] == pytest.approx(dec[188] / 4.0, rel=0.03)
+
+
+def test_camera_noise_adds_the_stated_variance(rig):
+    scenario, renderer, _, base = rig
+    a = scenario.imaging.noise_amplitude_dn
+    out = apply(renderer, base, ("noise",)).astype(np.float64)
+    src = base.image_rgb.astype(np.float64)
+    unclipped = (src > a + 1) & (src < 254 - a)
+    diff = (out - src)[unclipped]
+    expected = a * a / 3.0 + 1.0 / 12.0        # U(-a, a), then rounding to integer levels
+    assert diff.size > 100_000
+    assert diff.var() == pytest.approx(expected, rel=0.03)
+    assert abs(diff.mean()) < 0.2
+    assert np.abs(diff).max() <= a + 0.5
+
+
+@pytest.mark.parametrize("cond,sign", [("dark_gradient", -1), ("light_gradient", +1)])
+def test_camera_gradients_change_brightness_monotonically(rig, cond, sign):
+    _, renderer, _, base = rig
+    out = apply(renderer, base, (cond,))
+    dec = srgb_decode_lut()
+    ratio_rows = dec[out].mean(axis=(1, 2)) / np.maximum(dec[base.image_rgb].mean(axis=(1, 2)), 1e-6)
+    bands = ratio_rows.reshape(8, -1).mean(axis=1)       # default direction: downwards
+    steps = np.diff(bands) * sign
+    assert (steps > 0).all(), bands
+    assert abs(bands[-1] - bands[0]) > 0.5
+
+
+def test_camera_glare_washes_out_the_markings_in_the_sun_reflection():
+    scenario = scenario_with(*SUN_AHEAD_GLARE, width=W, height=H)
+    with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(2)) as renderer:
+        state = approach_state(scenario, distance_m=30.0)
+        base = renderer.render(state, conditions=())
+        out = apply(renderer, base, ("glare",))
+        sun = renderer.geometry.sun_dir_runway
+        mirror = sun * np.array([1.0, 1.0, -1.0])
+        uv, _ = renderer.camera.project(base.p_cam_runway_m + 1000.0 * mirror[None, :],
+                                        R_cam_to_runway=base.R_cam_to_runway, p_cam_runway_m=base.p_cam_runway_m)
+    u, v = np.round(uv[0]).astype(int)
+    assert 40 <= u < W - 40 and 40 <= v < H - 40
+    box = (slice(v - 25, v + 25), slice(u - 25, u + 25))
+    far = (slice(H - 30, H), slice(0, 40))      # bottom-left corner, far from the reflection
+    g0, g1 = luminance(base.image_rgb), luminance(out)
+    assert g1[box].mean() > g0[box].mean() + 60
+    assert g1[box].std() < 0.5 * g0[box].std()            # paint vs asphalt contrast is washed out
+    assert g1[far].mean() - g0[far].mean() < 0.3 * (g1[box].mean() - g0[box].mean())
+
+
+def test_camera_lens_flare_puts_coloured_ghosts_on_the_sun_line(rig):
+    scenario, renderer, _, base = rig
+    sun_uv, vis = renderer.pipeline.sun_image_px(R_cam_to_runway=base.R_cam_to_runway)
+    assert sun_uv is not None and vis == 1.0 and 0 <= sun_uv[0] < W and 0 <= sun_uv[1] < H
+    out = apply(renderer, base, ("lens_flare",)).astype(np.float64)
+    diff = np.clip(out - base.image_rgb.astype(np.float64), 0.0, None)
+    centre = np.array([W / 2.0, H / 2.0])
+    seen = 0
+    for g in renderer.pipeline.ghosts:
+        p = centre + g.t_along * (sun_uv - centre)
+        if not (2 <= p[0] < W - 2 and 2 <= p[1] < H - 2) or g.ring:
+            continue
+        d = diff[int(p[1]), int(p[0])]
+        assert d.sum() > 10, f"no ghost at {p}"
+        seen += 1
+    assert seen >= 2
+    # the added light lies along the line through the sun's image and the image centre
+    jj, ii = np.mgrid[0:H, 0:W]
+    line = (sun_uv - centre) / np.linalg.norm(sun_uv - centre)
+    dist = np.abs((ii + 0.5 - centre[0]) * line[1] - (jj + 0.5 - centre[1]) * line[0])
+    added = diff.sum(axis=2)
+    assert added[dist < 0.1 * math.hypot(W, H)].sum() > 0.6 * added.sum()
+    # red palette: most ghosts are red, so red dominates the added light away from the white sun halo
+    away = np.hypot(ii + 0.5 - sun_uv[0], jj + 0.5 - sun_uv[1]) > 0.15 * math.hypot(W, H)
+    assert diff[away][:, 0].sum() > 1.3 * diff[away][:, 1].sum()
+
+
+def test_camera_lens_flare_fades_when_the_sun_is_far_out_of_view():
+    scenario = scenario_with("imaging.sun_azimuth_deg=180", "imaging.sun_elevation_deg=30", width=W, height=H)
+    with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(2)) as renderer:
+        frame = renderer.render(approach_state(scenario, distance_m=60.0), conditions=())
+        assert np.array_equal(apply(renderer, frame, ("lens_flare",)), frame.image_rgb)
+
+
+def _spinning(state, *, q_radps: float):
+    return make_state(p_runway_m=state.p_runway_m, R_body_to_runway=state.R_body_to_runway,
+                      omega_body_radps=(0.0, q_radps, 0.0))
+
+
+def test_camera_motion_blur_grows_with_the_motion(rig):
+    scenario, renderer, state, base = rig
+    T = scenario.imaging.motion_blur_exposure_s
+    fx = renderer.camera.fx_px
+    energies, extents = [], []
+    for q in (0.0, 0.25, 0.5, 1.0):
+        moving = _spinning(state, q_radps=q)
+        out = apply(renderer, base, ("motion_blur",), state=moving)
+        if q == 0.0:
+            assert np.array_equal(out, base.image_rgb)
+        energies.append(laplacian_energy(out))
+        extents.append(renderer.pipeline.blur_extent_px(state=moving))
+    # a pure pitch rate q sweeps the image centre by about fx * q * T pixels (more towards the edges)
+    for q, ext in zip((0.25, 0.5, 1.0), extents[1:]):
+        assert fx * q * T <= ext <= 1.5 * fx * q * T
+    assert all(a > b for a, b in zip(energies, energies[1:])), energies
+    # pitching blurs vertically: vertical detail is lost more than horizontal detail
+    out = apply(renderer, base, ("motion_blur",), state=_spinning(state, q_radps=1.0)).astype(np.float32)
+    src = base.image_rgb.astype(np.float32)
+    dy = lambda im: np.mean(np.diff(im, axis=0) ** 2)
+    dx = lambda im: np.mean(np.diff(im, axis=1) ** 2)
+    assert dy(out) / dy(src) < 0.8 * dx(out) / dx(src)
+
+
+def test_camera_motion_blur_comes_from_the_flight_velocity_too(rig):
+    scenario, renderer, state, base = rig
+    # the approach state flies at the approach airspeed with no rotation: only translation blurs
+    ext = renderer.pipeline.blur_extent_px(state=state)
+    assert ext > 0.0
+    slow = make_state(p_runway_m=state.p_runway_m, R_body_to_runway=state.R_body_to_runway,
+                      v_runway_mps=np.asarray(state.v_runway_mps) / 2.0)
+    assert renderer.pipeline.blur_extent_px(state=slow) == pytest.approx(ext / 2.0, rel=0.05)
+
+
+def test_camera_conditions_compose_in_the_listed_order(rig):
+    _, renderer, _, base = rig
+    a = apply(renderer, base, ("noise", "high_exposure"))
+    b = apply(renderer, base, ("high_exposure", "noise"))
+    assert not np.array_equal(a, b)
+    # noise added after clipping keeps the saturated sky noisy; added before, the sky saturates again
+    sky = (slice(0, 10), slice(0, W))
+    assert a[sky].std() < b[sky].std()
+
+
+def test_camera_schedule_switches_conditions_on_height():
+    scenario = scenario_with("imaging.schedule.enabled=true", 'imaging.schedule.conditions=["glare"]',
+                             "imaging.schedule.below_height_m=10", 'imaging.conditions=["noise"]', width=W, height=H)
+    with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(0)) as renderer:
+        pipe = renderer.pipeline
+        assert pipe.conditions_at(p_cam_runway_m=np.array([-200.0, 0.0, -25.0]), t_s=3.0) == ("noise",)
+        assert pipe.conditions_at(p_cam_runway_m=np.array([-50.0, 0.0, -8.0]), t_s=9.0) == ("noise", "glare")
