@@ -38,8 +38,8 @@ def paint_share(image_rgb: np.ndarray, background_rgb: np.ndarray, *, paint_rgb)
     anti-aliased pixel is ``share * paint + (1 - share) * background``; solve
     for the share by least squares.  Exact whatever the asphalt texture.
     """
-    c = image_rgb.astype(np.float64) / 255.0
-    b = background_rgb.astype(np.float64) / 255.0
+    c = np.asarray(image_rgb, np.float64) / 255.0
+    b = np.asarray(background_rgb, np.float64) / 255.0
     axis = np.asarray(paint_rgb, float) - b
     denom = np.maximum((axis * axis).sum(axis=-1), 1e-6)
     return np.clip(((c - b) * axis).sum(axis=-1) / denom, 0.0, 1.0)

@@ -1,0 +1,61 @@
+"""MP4 video of the camera view, with an optional overlay drawn on each frame.
+
+opencv-python-headless here writes MP4 with the 'mp4v' (MPEG-4 part 2)
+codec; 'avc1' (H.264) is not available in that build, so it is not tried.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from sim.messages import CameraFrame
+
+# overlay(image_bgr, frame) draws in place on a writable BGR copy of the frame (cv2 drawing functions)
+Overlay = Callable[[np.ndarray, CameraFrame], None]
+
+
+class VideoWriter:
+    """Writes CameraFrames to an MP4 file; use as a context manager or call close()."""
+
+    def __init__(self, path: str | Path, *, fps: float, width_px: int, height_px: int,
+                 overlay: Overlay | None = None):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.size = (int(width_px), int(height_px))
+        self.overlay = overlay
+        self.frames_written = 0
+        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), self.size)
+        if not self._writer.isOpened():
+            raise OSError(f"could not open {self.path} for MP4 writing with the mp4v codec; check the folder is "
+                          f"writable and that opencv-python-headless was built with FFMPEG (cv2.getBuildInformation())")
+
+    def write(self, frame: CameraFrame) -> None:
+        image = frame.image_rgb
+        if (image.shape[1], image.shape[0]) != self.size:
+            raise ValueError(f"frame is {image.shape[1]}x{image.shape[0]}, the video {self.size[0]}x{self.size[1]}; "
+                             f"write frames of the camera's resolution")
+        bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+        if self.overlay is not None:
+            self.overlay(bgr, frame)
+        self._writer.write(bgr)
+        self.frames_written += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+    def __enter__(self) -> "VideoWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def draw_time(image_bgr: np.ndarray, frame: CameraFrame) -> None:
+    """A simple overlay: the frame time in the top-left corner."""
+    cv2.putText(image_bgr, f"t = {frame.t_s:6.2f} s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
+                cv2.LINE_AA)

@@ -1,0 +1,184 @@
+"""Occluders, determinism, the approach-frame function, video, parameters and scenario files."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from camera_helpers import paint_share, scenario_with
+from sim.camera.approach import approach_state, make_state, render_approach_frame, rotation_body_to_runway
+from sim.camera.renderer import CameraRenderer
+from sim.camera.scene import chord_offset_for_fraction, make_occluder, segment_fraction
+from sim.camera.video import VideoWriter, draw_time
+from sim.camera_params import CONDITION_CHOICES, CameraParams, ImagingParams
+from sim.params import ParamError, check_defaults, describe
+from sim.scenario import load_scenario
+from vision.layout import MarkerLayout
+
+REPO = Path(__file__).resolve().parents[1]
+BLACK_BOX = "imaging.occluder_rgb=[0.05, 0.05, 0.05]"   # far from every paint colour, so it never counts as paint
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.1, 0.3, 0.5, 0.6, 0.9])
+def test_camera_occluder_footprint_covers_the_stated_fraction(fraction):
+    marker = MarkerLayout.from_runway(load_scenario(None).runway).markers[1]
+    occ = make_occluder(marker=marker, fraction=fraction, side="far", height_m=0.5)
+    assert occ.hidden_fraction_from_above == pytest.approx(fraction, abs=1e-9)
+    # Monte Carlo over the disc: share of points inside the box footprint
+    rng = np.random.default_rng(0)
+    r = marker.diameter_m / 2.0
+    pts = rng.uniform(-r, r, (200_000, 2))
+    pts = pts[(pts ** 2).sum(axis=1) <= r * r] + np.asarray(marker.p_runway_m[:2])
+    foot = occ.corners_runway_m[:4, :2].astype(np.float32)
+    inside = np.array([cv2.pointPolygonTest(foot, (float(x), float(y)), False) >= 0 for x, y in pts[:20_000]])
+    assert inside.mean() == pytest.approx(fraction, abs=0.01)
+    assert chord_offset_for_fraction(segment_fraction(0.3)) == pytest.approx(0.3, abs=1e-9)
+
+
+def _visible_paint(renderer, state, *, paint_rgb) -> tuple[float, float]:
+    """Marker paint (in pixels) visible with and without the occluders.
+
+    Four renders (markers and boxes on/off) give the background of each pixel
+    and which pixels show a box; box pixels count as no paint.
+    """
+    def shot(markers: bool, boxes: bool) -> np.ndarray:
+        renderer.set_layer_visible("markers", markers)
+        renderer.set_layer_visible("occluders", boxes)
+        return renderer.render(state, conditions=()).image_rgb.astype(np.int16)
+
+    with_box, without_box, box_only, background = shot(True, True), shot(True, False), shot(False, True), shot(False, False)
+    renderer.set_layer_visible("markers", True)
+    renderer.set_layer_visible("occluders", True)
+    box = np.abs(box_only - background).sum(axis=2) > 0
+    seen_with = paint_share(with_box, background, paint_rgb=paint_rgb)
+    seen_with[box] = 0.0
+    return float(seen_with.sum()), float(paint_share(without_box, background, paint_rgb=paint_rgb).sum())
+
+
+def _nadir_state(marker, *, height_m: float):
+    # body pitched 90 deg nose down; the test's camera has pitch 0, so it looks straight down
+    R = rotation_body_to_runway(roll_rad=0.0, pitch_rad=-math.pi / 2, yaw_rad=0.0)
+    x, y, _ = marker.p_runway_m
+    return make_state(p_runway_m=[x, y, -height_m], R_body_to_runway=R)
+
+
+def test_camera_occluder_hides_the_stated_area_seen_from_above():
+    """Marker pixels counted from straight above, with and without the box.
+
+    Narrow 10 deg view from 40 m so that the box's 0.2 m height adds under
+    0.3 percent of perspective (its top face is nearer the camera); 320x240
+    puts the 5 m marker about 230 px across.
+    """
+    fraction = 0.4
+    base = scenario_with(f"imaging.occlusion={fraction}", "imaging.occluded_markers=[1]",
+                         "imaging.occluder_height_m=0.2", "camera.fov_deg=10", "camera.pitch_deg=0",
+                         "camera.mount_x_m=0", "camera.mount_z_m=0", BLACK_BOX, width=320, height=240)
+    with CameraRenderer.from_scenario(base, rng=np.random.default_rng(4)) as renderer:
+        marker = renderer.geometry.layout.markers[1]
+        state = _nadir_state(marker, height_m=40.0)
+        seen_with, seen_without = _visible_paint(renderer, state, paint_rgb=base.imaging.scene.marker_rgb(marker.color))
+    assert seen_without > 30_000
+    assert 1.0 - seen_with / seen_without == pytest.approx(fraction, abs=0.01)
+
+
+def test_camera_occluder_on_the_far_side_hides_the_stated_area_from_the_approach():
+    """From the approach, a box beyond the marker hides the same share of its ground area (see make_occluder).
+
+    The share of image area differs only by the foreshortening across the disc: a few percent at 40 m.
+    """
+    fraction = 0.5
+    sc = scenario_with(f"imaging.occlusion={fraction}", "imaging.occluded_markers=[0]", BLACK_BOX, width=640,
+                       height=480)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(4)) as renderer:
+        state = approach_state(sc, distance_m=40.0)
+        seen_with, seen_without = _visible_paint(renderer, state, paint_rgb=sc.imaging.scene.marker_rgb("yellow"))
+    hidden = 1.0 - seen_with / seen_without
+    assert hidden == pytest.approx(fraction, abs=0.05)
+
+
+def test_camera_same_seed_same_frames_other_seed_differs():
+    sc = scenario_with('imaging.conditions=["lens_flare", "noise"]', *("imaging.sun_azimuth_deg=10",
+                       "imaging.sun_elevation_deg=5"), width=160, height=120)
+    state = approach_state(sc, distance_m=50.0)
+
+    def frames(seed):
+        with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(seed)) as r:
+            return [r.render(state).image_rgb for _ in range(2)], r.pipeline.ghosts
+
+    (a1, a2), ghosts_a = frames(5)
+    (b1, b2), ghosts_b = frames(5)
+    (c1, _), ghosts_c = frames(6)
+    assert np.array_equal(a1, b1) and np.array_equal(a2, b2)
+    assert not np.array_equal(a1, a2)            # the noise is fresh each frame
+    assert not np.array_equal(a1, c1)
+    assert ghosts_a == ghosts_b and ghosts_a != ghosts_c
+
+
+def test_camera_render_approach_frame_writes_a_png(tmp_path):
+    sc = scenario_with(width=160, height=120)
+    out = tmp_path / "approach.png"
+    frame = render_approach_frame(sc, distance_m=100.0, out_path=out)
+    img = cv2.imread(str(out))
+    assert img.shape == (120, 160, 3)
+    assert np.array_equal(img[:, :, ::-1], frame.image_rgb)
+    gs = math.radians(sc.guidance.glide_slope_deg)
+    assert frame.p_cam_runway_m[0] == pytest.approx(-100.0)
+    assert -frame.p_cam_runway_m[2] == pytest.approx((sc.guidance.aim_point_m + 100.0) * math.tan(gs))
+    with pytest.raises(ParamError, match="distance_m"):
+        approach_state(sc, distance_m=-sc.guidance.aim_point_m - 5.0)
+
+
+def test_camera_video_writer_round_trip(tmp_path):
+    sc = scenario_with(width=160, height=120)
+    path = tmp_path / "cam.mp4"
+    drawn = []
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r, \
+            VideoWriter(path, fps=20, width_px=160, height_px=120,
+                        overlay=lambda img, f: (drawn.append(f.t_s), draw_time(img, f))) as video:
+        for k in range(6):
+            video.write(r.render(approach_state(sc, distance_m=100.0 - k)))
+    assert drawn == [0.0] * 6 and video.frames_written == 6
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        assert img.shape == (120, 160, 3)
+        n += 1
+    assert n == 6
+
+
+def test_camera_params_are_documented_and_valid():
+    check_defaults(ImagingParams)
+    check_defaults(CameraParams)
+    for key, _type, unit, allowed, default, doc in describe(ImagingParams) + describe(CameraParams):
+        assert doc, f"{key} has no doc"
+    with pytest.raises(ParamError, match="occluded_markers"):
+        load_scenario(None, overrides=("imaging.occluded_markers=[1, 1]",))
+    with pytest.raises(ParamError, match="asphalt_rgb"):
+        load_scenario(None, overrides=("imaging.scene.asphalt_rgb=[0.3, 0.3]",))
+    with pytest.raises(ParamError, match="occlusion"):
+        load_scenario(None, overrides=("imaging.occlusion=0.95",))
+
+
+def test_camera_condition_scenarios_load_and_cover_every_condition():
+    files = sorted((REPO / "scenarios" / "conditions").glob("*.toml"))
+    seen = set()
+    for f in files:
+        sc = load_scenario(f)
+        assert sc.camera.enabled
+        seen.update(sc.imaging.conditions)
+        if sc.imaging.occlusion > 0:
+            seen.add("occlusion")
+    assert seen >= set(CONDITION_CHOICES) | {"occlusion"}
+
+
+def test_camera_missing_marker_index_is_a_clear_error():
+    sc = load_scenario(None, overrides=("imaging.occlusion=0.3", "imaging.occluded_markers=[6]"))
+    with pytest.raises(ParamError, match="marker 6 does not exist"):
+        CameraRenderer.from_scenario(dataclasses.replace(sc), rng=np.random.default_rng(0))
