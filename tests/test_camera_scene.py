@@ -182,3 +182,13 @@ def test_camera_missing_marker_index_is_a_clear_error():
     sc = load_scenario(None, overrides=("imaging.occlusion=0.3", "imaging.occluded_markers=[6]"))
     with pytest.raises(ParamError, match="marker 6 does not exist"):
         CameraRenderer.from_scenario(dataclasses.replace(sc), rng=np.random.default_rng(0))
+
+
+def test_camera_missing_opengl_names_the_packages(monkeypatch):
+    import ctypes.util
+
+    from sim.camera import gl
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
+    with pytest.raises(gl.RenderError, match="libegl1 libegl-mesa0 libgl1-mesa-dri.*libosmesa6"):
+        gl.select_platform()
