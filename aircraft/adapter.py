@@ -21,6 +21,7 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 
+from sim.frames import R_body_to_level, wrap_pi
 from sim.messages import AircraftState, ControlCommand, frozen_array
 
 FT_TO_M = 0.3048
@@ -125,21 +126,6 @@ class RunwayFrame:
             dlat, dlon = np.linalg.solve(j, err)
             lat, lon = lat + dlat, lon + dlon
         return lat, lon, h
-
-
-def euler_to_R_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([
-        [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
-        [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
-        [-sp, sr * cp, cr * cp],
-    ])
-
-
-def wrap_pi(angle_rad: float) -> float:
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _contact_names(model_root: Path, model: str) -> tuple[list[str], list[str]]:
@@ -328,7 +314,7 @@ class JSBSimAircraft:
         v_ned = np.array([fdm["velocities/v-north-fps"], fdm["velocities/v-east-fps"],
                           fdm["velocities/v-down-fps"]]) * FT_TO_M
         roll, pitch, yaw = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
-        R_b2r = R_n2r @ euler_to_R_body_to_ned(roll, pitch, yaw)
+        R_b2r = R_n2r @ R_body_to_level(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
         wind_ned = np.array([fdm["atmosphere/total-wind-north-fps"], fdm["atmosphere/total-wind-east-fps"],
                              fdm["atmosphere/total-wind-down-fps"]]) * FT_TO_M
         mass_kg = fdm["inertia/mass-slugs"] * SLUG_TO_KG

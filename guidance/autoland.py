@@ -29,6 +29,7 @@ import numpy as np
 
 from guidance.control import PI, Washout, clamp
 from guidance.params import GuidanceParams
+from sim.frames import wrap_pi
 from sim.messages import ControlCommand, NavEstimate
 
 
@@ -186,7 +187,7 @@ class AutolandGuidance:
         course = math.atan2(vy, vx) if v_ground > 2.0 else nav.yaw_runway_rad
         chi_inf = math.radians(p.course_inf_deg)
         chi_cmd = -chi_inf * (2.0 / math.pi) * math.atan(p.path_k_per_m * y)
-        roll_cmd = i.course.update(error=_wrap(chi_cmd - course), dt_s=dt)
+        roll_cmd = i.course.update(error=wrap_pi(chi_cmd - course), dt_s=dt)
 
         if phase in (Phase.APPROACH, Phase.GO_AROUND):
             if phase is Phase.APPROACH:
@@ -250,6 +251,3 @@ class AutolandGuidance:
                               rudder_norm=clamp(rudder, -1.0, 1.0), throttle_norm=clamp(throttle, 0.0, 1.0),
                               flaps_norm=flaps, brake_norm=brake, steering_norm=steering)
 
-
-def _wrap(angle_rad: float) -> float:
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi

@@ -7,20 +7,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sim.frames import R_body_to_level
 from sim.messages import AircraftState, CameraFrame, frozen_array
 from sim.params import ParamError
 from vision.camera_model import PinholeCamera
 
 
 def rotation_body_to_runway(*, roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll), the aerospace Euler sequence, body FRD to runway (z down)."""
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return Rz @ Ry @ Rx
+    """Body FRD to runway (z down), yaw measured from the runway heading."""
+    return R_body_to_level(roll_rad=roll_rad, pitch_rad=pitch_rad, yaw_rad=yaw_rad)
 
 
 def make_state(*, p_runway_m, R_body_to_runway, v_runway_mps=(0.0, 0.0, 0.0), omega_body_radps=(0.0, 0.0, 0.0),
@@ -35,7 +30,7 @@ def make_state(*, p_runway_m, R_body_to_runway, v_runway_mps=(0.0, 0.0, 0.0), om
         yaw_runway_rad=yaw_rad, omega_body_radps=frozen_array(omega_body_radps, (3,)),
         accel_body_mps2=frozen_array([0.0, 0.0, -9.80665], (3,)), airspeed_mps=float(np.linalg.norm(v)),
         alpha_rad=0.0, beta_rad=0.0, alt_agl_m=float(-p[2]), wind_runway_mps=frozen_array(np.zeros(3), (3,)),
-        gear_names=(), weight_on_wheels=(), gear_force_N=(), elevator_pos_rad=0.0, aileron_pos_rad=0.0,
+        gear_names=(), weight_on_wheels=(), gear_force_body_N=(), structure_contacts=(), elevator_pos_rad=0.0, aileron_pos_rad=0.0,
         rudder_pos_rad=0.0, flap_pos_deg=0.0, throttle_norm=0.0, mass_kg=0.0)
 
 
