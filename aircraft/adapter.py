@@ -16,13 +16,14 @@ import math
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import jsbsim
 import numpy as np
 
 from sim.frames import R_body_to_level, wrap_pi
-from sim.messages import AircraftState, ControlCommand, frozen_array
+from sim.messages import AircraftState, ControlCommand
 
 FT_TO_M = 0.3048
 LBF_TO_N = 4.4482216152605
@@ -92,21 +93,26 @@ class RunwayFrame:
         return cls(lat_rad=math.radians(runway.lat_deg), lon_rad=math.radians(runway.lon_deg),
                    elevation_m=runway.elevation_m, heading_rad=math.radians(runway.heading_deg))
 
-    @property
+    @cached_property
     def R_ned_to_runway(self) -> np.ndarray:
         c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
         return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
-    def _R_ecef_to_ned(self) -> np.ndarray:
+    @cached_property
+    def _R_ecef_to_runway_xy(self) -> np.ndarray:
+        """Rows: the runway x and y axes in ECEF (the local tangent plane at the threshold)."""
         sl, cl = math.sin(self.lat_rad), math.cos(self.lat_rad)
         so, co = math.sin(self.lon_rad), math.cos(self.lon_rad)
-        return np.array([[-sl * co, -sl * so, cl], [-so, co, 0.0], [-cl * co, -cl * so, -sl]])
+        R_ecef_to_ned = np.array([[-sl * co, -sl * so, cl], [-so, co, 0.0], [-cl * co, -cl * so, -sl]])
+        return (self.R_ned_to_runway @ R_ecef_to_ned)[:2]
+
+    @cached_property
+    def _origin_ecef_m(self) -> np.ndarray:
+        return geodetic_to_ecef(self.lat_rad, self.lon_rad, self.elevation_m)
 
     def runway_from_geodetic(self, *, lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:
-        origin = geodetic_to_ecef(self.lat_rad, self.lon_rad, self.elevation_m)
-        ned = self._R_ecef_to_ned() @ (geodetic_to_ecef(lat_rad, lon_rad, h_m) - origin)
-        xy = self.R_ned_to_runway[:2, :2] @ ned[:2]
-        return np.array([xy[0], xy[1], -(h_m - self.elevation_m)])
+        xy = self._R_ecef_to_runway_xy @ (geodetic_to_ecef(lat_rad, lon_rad, h_m) - self._origin_ecef_m)
+        return np.array([xy[0], xy[1], self.elevation_m - h_m])
 
     def geodetic_from_runway(self, p_runway_m: np.ndarray) -> tuple[float, float, float]:
         """(lat_rad, lon_rad, h_m) of a runway-frame point (Newton iterations on the exact forward map)."""
@@ -306,21 +312,33 @@ class JSBSimAircraft:
             if not run():
                 raise AircraftError("JSBSim stopped the simulation; check the scenario's initial conditions")
 
+    # The properties read for every state, in the order state() unpacks them.
+    _VECTOR_PROPERTIES = (
+        "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+        "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
+        # forces/fb*-total excludes gravity: divided by the mass it is the specific force an accelerometer reads.
+        "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs",
+        "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    )
+
     def state(self, *, tick: int, t_s: float) -> AircraftState:
         fdm = self.fdm
         p = self.frame.runway_from_geodetic(lat_rad=fdm["position/lat-geod-rad"], lon_rad=fdm["position/long-gc-rad"],
                                             h_m=fdm["position/h-sl-meters"])
-        R_n2r = self.frame.R_ned_to_runway
-        v_ned = np.array([fdm["velocities/v-north-fps"], fdm["velocities/v-east-fps"],
-                          fdm["velocities/v-down-fps"]]) * FT_TO_M
-        roll, pitch, yaw = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
-        R_b2r = R_n2r @ R_body_to_level(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
-        wind_ned = np.array([fdm["atmosphere/total-wind-north-fps"], fdm["atmosphere/total-wind-east-fps"],
-                             fdm["atmosphere/total-wind-down-fps"]]) * FT_TO_M
+        raw = np.array([fdm[name] for name in self._VECTOR_PROPERTIES]).reshape(4, 3)
         mass_kg = fdm["inertia/mass-slugs"] * SLUG_TO_KG
-        # forces/fb*-total excludes gravity: divided by the mass it is the specific force an accelerometer reads.
-        f_total = np.array([fdm["forces/fbx-total-lbs"], fdm["forces/fby-total-lbs"], fdm["forces/fbz-total-lbs"]])
-        accel = f_total * LBF_TO_N / mass_kg
+        roll, pitch, yaw = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
+        R_n2r = self.frame.R_ned_to_runway
+        R_b2r = R_n2r @ R_body_to_level(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
+        # One read-only block holds every vector of the state; the fields are views into it.
+        block = np.empty(24)
+        block[0:3] = p
+        block[3:6] = R_n2r @ raw[0] * FT_TO_M
+        block[6:9] = R_n2r @ raw[1] * FT_TO_M
+        block[9:12] = raw[2] * (LBF_TO_N / mass_kg)
+        block[12:15] = raw[3]
+        block[15:24] = R_b2r.ravel()
+        block.flags.writeable = False
         n_gear = len(self.gear_names)
         wow = tuple(bool(fdm[f"gear/unit[{i}]/WOW"]) for i in range(n_gear))
         gear_force = tuple(-unit.get_body_z_force() * LBF_TO_N for unit in self._gear_units)
@@ -328,17 +346,13 @@ class JSBSimAircraft:
                           if fdm[f"contact/unit[{n_gear + j}]/WOW"])
         return AircraftState(
             tick=tick, t_s=t_s,
-            p_runway_m=frozen_array(p, (3,)),
-            v_runway_mps=frozen_array(R_n2r @ v_ned, (3,)),
-            R_body_to_runway=frozen_array(R_b2r, (3, 3)),
+            p_runway_m=block[0:3], v_runway_mps=block[3:6], R_body_to_runway=block[15:24].reshape(3, 3),
             roll_rad=roll, pitch_rad=pitch, yaw_runway_rad=wrap_pi(yaw - self.frame.heading_rad),
-            omega_body_radps=frozen_array([fdm["velocities/p-rad_sec"], fdm["velocities/q-rad_sec"],
-                                           fdm["velocities/r-rad_sec"]], (3,)),
-            accel_body_mps2=frozen_array(accel, (3,)),
+            omega_body_radps=block[12:15], accel_body_mps2=block[9:12],
             airspeed_mps=fdm["velocities/vt-fps"] * FT_TO_M,
             alpha_rad=fdm["aero/alpha-rad"], beta_rad=fdm["aero/beta-rad"],
             alt_agl_m=fdm["position/h-agl-ft"] * FT_TO_M,
-            wind_runway_mps=frozen_array(R_n2r @ wind_ned, (3,)),
+            wind_runway_mps=block[6:9],
             gear_names=self.gear_names, weight_on_wheels=wow, gear_force_body_N=gear_force,
             structure_contacts=structure,
             elevator_pos_rad=fdm["fcs/elevator-pos-rad"], aileron_pos_rad=fdm[self.model.aileron_pos_property],

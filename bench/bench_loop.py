@@ -1,6 +1,9 @@
-"""Truth-state loop speed (no camera): simulated seconds per wall second, and JSBSim alone for comparison.
+"""Truth-state loop speed (no camera): simulated seconds per second, per stage, and JSBSim alone.
 
     .venv/bin/python bench/bench_loop.py [SCENARIO]
+
+Prints rates against both wall time and this process's CPU time: on a shared
+machine the wall figure moves with the load, the CPU figure much less.
 """
 from __future__ import annotations
 
@@ -14,33 +17,54 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from aircraft.adapter import JSBSimAircraft  # noqa: E402
-from sim.loop import run_scenario  # noqa: E402
+from sim.loop import Simulation, StopFlag  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
+
+
+def _per_call_us(fn, n: int = 3000) -> float:
+    t0 = time.process_time()
+    for _ in range(n):
+        fn()
+    return (time.process_time() - t0) / n * 1e6
 
 
 def main() -> None:
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "scenarios" / "nominal.toml"
     sc = load_scenario(path)
-    rates = []
-    for i in range(3):
+    wall_rates, cpu_rates = [], []
+    for _ in range(3):
         with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            s = run_scenario(sc, out_dir=Path(d) / "run").summary
-            wall = time.perf_counter() - t0
-        rates.append(s["sim_time_s"] / wall)
-    ac = JSBSimAircraft(aircraft=sc.aircraft, runway=sc.runway, rate_hz=sc.sim.rate_hz)
-    ac.reset(initial=sc.initial, wind=sc.wind, flaps_norm=1.0, glide_slope_deg=6.0, throttle_norm=0.45,
-             rng=np.random.default_rng(0))
-    n = 20 * sc.sim.rate_hz
-    t0 = time.perf_counter()
-    ac.step(n)
-    jsbsim_rate = 20.0 / (time.perf_counter() - t0)
+            sim = Simulation(sc, out_dir=Path(d))
+            w0, c0 = time.perf_counter(), time.process_time()
+            s = sim.run(stop=StopFlag()).summary
+            wall_rates.append(s["sim_time_s"] / (time.perf_counter() - w0))
+            cpu_rates.append(s["sim_time_s"] / (time.process_time() - c0))
+    with tempfile.TemporaryDirectory() as d:
+        sim = Simulation(sc, out_dir=Path(d))
+        ac, nav_block, guidance = sim.aircraft, sim.navigation, sim.guidance
+        state = ac.state(tick=0, t_s=0.0)
+        nav = nav_block.update(state)
+        cmd = guidance.update(nav)
+        stages = {
+            "aircraft.state": _per_call_us(lambda: ac.state(tick=0, t_s=0.0)),
+            "navigation": _per_call_us(lambda: nav_block.update(state)),
+            "guidance": _per_call_us(lambda: guidance.update(nav)),
+            "aircraft.apply": _per_call_us(lambda: ac.apply(cmd)),
+            "log row": _per_call_us(lambda: sim._row(state=state, nav=nav, cmd=cmd)),
+            f"JSBSim x{sim.control_period}": _per_call_us(lambda: ac.step(sim.control_period)),
+        }
+        sim.log.close()
+    jsbsim_alone = 1.0 / (stages[f"JSBSim x{sim.control_period}"] * 1e-6 * sc.sim.control_rate_hz)
     print(f"scenario {path.name}: {s['sim_time_s']:.1f} s simulated, outcome {s['outcome']}")
     print(f"closed loop (truth navigation, {sc.sim.control_rate_hz} Hz control, {sc.sim.rate_hz} Hz JSBSim, "
-          f"Parquet log): median {np.median(rates):.0f} x real time (runs: {', '.join(f'{r:.0f}' for r in rates)})")
-    print(f"JSBSim alone, same model: {jsbsim_rate:.0f} x real time")
-    print(f"loop / JSBSim-alone ratio: {np.median(rates) / jsbsim_rate:.3f}  (target: at least 200 x real time)")
+          f"Parquet log), simulated s per s:")
+    print(f"  wall time: median {np.median(wall_rates):.0f} x real time  (runs {', '.join(f'{r:.0f}' for r in wall_rates)})")
+    print(f"  CPU time:  median {np.median(cpu_rates):.0f} x real time  (runs {', '.join(f'{r:.0f}' for r in cpu_rates)})")
+    print("per control tick, CPU microseconds:")
+    for name, us in stages.items():
+        print(f"  {name:16s} {us:7.1f}")
+    print(f"JSBSim alone: {jsbsim_alone:.0f} x real time; loop / JSBSim-alone (CPU): "
+          f"{np.median(cpu_rates) / jsbsim_alone:.3f}; target: at least 200 x real time")
 
 
 if __name__ == "__main__":

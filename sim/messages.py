@@ -37,7 +37,10 @@ def frozen_array(values, shape: tuple[int, ...]) -> np.ndarray:
     Messages are immutable; a writeable array inside a frozen dataclass would
     let a consumer change what another block sees.
     """
-    arr = np.array(values, dtype=np.float64).reshape(shape)
+    if isinstance(values, np.ndarray) and values.dtype == np.float64 and values.shape == shape:
+        arr = values.view()  # a read-only view; the caller's array itself stays as it was
+    else:
+        arr = np.array(values, dtype=np.float64).reshape(shape)
     arr.flags.writeable = False
     return arr
 

@@ -11,41 +11,56 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 
+def _dtype_of(value) -> np.dtype:
+    if isinstance(value, (bool, np.bool_)):
+        return np.dtype(bool)
+    if isinstance(value, (int, np.integer)):
+        return np.dtype(np.int64)
+    if isinstance(value, (float, np.floating)):
+        return np.dtype(np.float64)
+    return np.dtype(object)
+
+
 class StepLog:
+    """Rows go into preallocated numpy columns (one assignment per value); a full part becomes a Parquet file."""
+
     def __init__(self, directory: Path, *, part_rows: int = 600):
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=False)
         self.part_rows = part_rows
-        self._columns: dict[str, list] = {}
+        self._columns: dict[str, np.ndarray] = {}
         self._n = 0
         self._part = 0
         self.rows_written = 0
 
     def append(self, row: dict) -> None:
         if not self._columns:
-            self._columns = {k: [] for k in row}
+            self._columns = {k: np.empty(self.part_rows, dtype=_dtype_of(v)) for k, v in row.items()}
+        n = self._n
         cols = self._columns
         for k, v in row.items():
-            cols[k].append(v)
-        self._n += 1
+            cols[k][n] = v
+        self._n = n + 1
         if self._n >= self.part_rows:
             self.flush()
 
     def flush(self) -> None:
         if self._n == 0:
             return
-        table = pa.table(self._columns)
+        n = self._n
+        table = pa.table({k: (pa.array(v[:n].tolist(), type=pa.string()) if v.dtype == object else v[:n])
+                          for k, v in self._columns.items()})
         name = f"part-{self._part:05d}.parquet"
         tmp = self.directory / f".{name}.tmp"
         pq.write_table(table, tmp)
         os.replace(tmp, self.directory / name)
         self._part += 1
-        self.rows_written += self._n
-        self._columns = {k: [] for k in self._columns}
+        self.rows_written += n
         self._n = 0
 
     def close(self) -> None:
