@@ -1,6 +1,7 @@
 """The ``autoland`` command line.
 
     autoland run SCENARIO [--out DIR] [--seed N] [--set KEY=VALUE ...]
+                 [--mavlink udpout:HOST:PORT [--mavlink-remote]] [--realtime]
     autoland describe            # every scenario key with unit, range and default
 
 Errors the user can fix (a bad scenario, an unusable output directory, a
@@ -27,6 +28,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario key, e.g. --set wind.speed_mps=6 (repeatable)")
+    run.add_argument("--mavlink", metavar="URL", default=None,
+                     help="also stream the MAVLink telemetry live, e.g. udpout:127.0.0.1:14550 (loopback only)")
+    run.add_argument("--mavlink-remote", action="store_true", help="let --mavlink send to a host other than loopback")
+    run.add_argument("--realtime", action="store_true", help="pace the run to the wall clock (for a live viewer)")
     sub.add_parser("describe", help="list every scenario key with its unit, range and default")
     return parser
 
@@ -34,12 +39,14 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_run(args) -> int:
     from sim.loop import run_scenario
     from sim.scenario import load_scenario
+    from sim.telemetry import TelemetryOptions
 
+    telemetry = TelemetryOptions(live_url=args.mavlink, realtime=args.realtime, allow_remote=args.mavlink_remote)
     scenario = load_scenario(args.scenario, overrides=tuple(args.overrides), seed=args.seed)
     out = args.out
     if out is None:
         out = Path("runs") / f"{Path(args.scenario).stem}-seed{scenario.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    result = run_scenario(scenario, out_dir=out)
+    result = run_scenario(scenario, out_dir=out, telemetry=telemetry)
     s = result.summary
     td = s["touchdown"]
     print(f"outcome: {s['outcome']}")
@@ -50,6 +57,7 @@ def _cmd_run(args) -> int:
         print(f"stop: x {s['stop']['x_m']:.1f} m, y {s['stop']['y_m']:+.2f} m")
     print(f"simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall")
     print(f"logs: {result.out_dir}/outcome.json, {result.out_dir}/steps/ (pandas.read_parquet)")
+    print(f"telemetry: {result.out_dir}/telemetry.tlog (MAVLink 2 tlog)")
     return 0
 
 

@@ -26,6 +26,7 @@ from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
 from sim.params import ParamError
 from sim.scenario import Scenario, scenario_dict
 from sim.steplog import StepLog
+from sim.telemetry import TelemetryOptions, TelemetryWriter
 
 
 class OutputError(RuntimeError):
@@ -97,7 +98,7 @@ def _round(value: float, digits: int = 4) -> float:
 class Simulation:
     """The blocks of one run, wired in the order of the block diagram."""
 
-    def __init__(self, scenario: Scenario, *, out_dir: Path):
+    def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None):
         self.scenario = scenario
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
@@ -124,6 +125,8 @@ class Simulation:
                                             wing_area_m2=self.aircraft.wing_area_m2)
         self.monitor = LandingMonitor(limits=self.limits, wheel_half_track_m=float(np.max(np.abs(mains[:, 1]))))
         self.log = StepLog(out_dir / "steps")
+        self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
+                                                 options=telemetry)
 
     def run(self, *, stop: StopFlag) -> RunResult:
         wall0 = time.perf_counter()
@@ -141,6 +144,8 @@ class Simulation:
                 aircraft.apply(cmd)
                 self.monitor.observe(state)
                 self.log.append(self._row(state=state, nav=nav, cmd=cmd))
+                self.telemetry.on_transitions(guidance.transitions)
+                self.telemetry.on_control_tick(state=state, nav=nav, cmd=cmd, phase=guidance.phase)
                 if stop:
                     ended_by = "aborted"
                     break
@@ -152,6 +157,7 @@ class Simulation:
                 tick += self.control_period
         finally:
             self.log.close()
+            self.telemetry.close()
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)
         outcome = classify(monitor=self.monitor, ended_by=ended_by)
@@ -210,13 +216,14 @@ class Simulation:
                         "condition": tr.condition, "detail": tr.detail} for tr in self.guidance.transitions],
             "aborted_by": stop.signal_name,
             "log": {"steps": "steps", "rows": self.log.rows_written},
+            "telemetry": self.telemetry.summary(),
             "scenario": scenario_dict(self.scenario),
         }
 
 
-def run_scenario(scenario: Scenario, *, out_dir: Path) -> RunResult:
-    """Run one scenario headless, writing DIR/outcome.json and DIR/steps/ (Parquet parts)."""
+def run_scenario(scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None) -> RunResult:
+    """Run one scenario headless, writing DIR/outcome.json, DIR/steps/ (Parquet parts) and DIR/telemetry.tlog."""
     out_dir = prepare_out_dir(out_dir)
-    sim = Simulation(scenario, out_dir=out_dir)
+    sim = Simulation(scenario, out_dir=out_dir, telemetry=telemetry)
     with stop_on_signals(StopFlag()) as stop:
         return sim.run(stop=stop)

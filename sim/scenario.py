@@ -15,6 +15,7 @@ from typing import Any
 from guidance.params import GuidanceParams
 from sim.camera_params import CameraParams, ImagingParams
 from sim.params import ParamError, build, group, param, to_dict
+from sim.telemetry_params import TelemetryParams
 
 AIRCRAFT_CHOICES = ("autoland_uav", "c172p")
 TURBULENCE_CHOICES = ("none", "light", "moderate", "severe")
@@ -101,6 +102,7 @@ class Scenario:
     navigation: NavigationParams = group(NavigationParams)
     guidance: GuidanceParams = group(GuidanceParams)
     sim: SimParams = group(SimParams)
+    telemetry: TelemetryParams = group(TelemetryParams)
 
     def validate(self) -> None:
         if self.sim.rate_hz % self.sim.control_rate_hz:
