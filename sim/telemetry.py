@@ -532,3 +532,26 @@ def read_tlog(path: Path) -> list[TlogRecord]:
     finally:
         conn.close()
     return records
+
+
+def statustext_events(records: Sequence[TlogRecord]) -> list[tuple[float, int, str]]:
+    """(t_s, severity, text) of each STATUSTEXT of ``records``, chunked texts (one nonzero id) joined."""
+    events, pending = [], {}
+    for rec in records:
+        msg = rec.msg
+        if msg.get_type() != "STATUSTEXT":
+            continue
+        if msg.id == 0:
+            events.append((rec.t_s, msg.severity, msg.text))
+            continue
+        t_s, severity, parts = pending.setdefault(msg.id, (rec.t_s, msg.severity, []))
+        if msg.chunk_seq != len(parts):
+            raise ValueError(f"STATUSTEXT id {msg.id}: chunk {msg.chunk_seq} arrived after {len(parts)} chunks; "
+                             f"the log lost a chunk")
+        parts.append(msg.text)
+        if len(msg.text) < STATUSTEXT_CHARS:
+            events.append((t_s, severity, "".join(parts)))
+            del pending[msg.id]
+    if pending:
+        raise ValueError(f"STATUSTEXT ids {sorted(pending)} never ended; the log is cut short")
+    return events

@@ -20,7 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from aircraft.adapter import RunwayFrame
 from sim.loop import run_scenario
 from sim.scenario import load_scenario
-from sim.telemetry import TLOG_NAME, phase_for_custom_mode, read_tlog
+from sim.telemetry import TLOG_NAME, phase_for_custom_mode, read_tlog, statustext_events
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADING_DEG = 70.0
@@ -60,24 +60,6 @@ def _of_type(records, name):
 
 def _step(run, t_s):
     return run["steps"].loc[int(round(t_s * run["scenario"].sim.control_rate_hz))]
-
-
-def statustexts(records):
-    """(t_s, severity, text) of each STATUSTEXT, chunked texts (same nonzero id) joined."""
-    out, pending = [], {}
-    for r in _of_type(records, "STATUSTEXT"):
-        m = r.msg
-        if m.id == 0:
-            out.append((r.t_s, m.severity, m.text))
-            continue
-        t_s, sev, parts = pending.setdefault(m.id, (r.t_s, m.severity, []))
-        assert m.chunk_seq == len(parts)
-        parts.append(m.text)
-        if len(m.text) < 50:
-            out.append((t_s, sev, "".join(parts)))
-            del pending[m.id]
-    assert not pending
-    return out
 
 
 def test_the_run_lands_and_reports_its_telemetry(run):
@@ -188,7 +170,7 @@ def test_navigation_estimate_and_its_uncertainty(run):
 
 
 def test_statustext_reports_every_phase_transition_at_its_time(run):
-    events = statustexts(run["records"])
+    events = statustext_events(run["records"])
     phases = run["summary"]["phases"]
     assert len(events) == len(phases) == 4
     for (t_s, severity, text), tr in zip(events, phases):
