@@ -231,6 +231,52 @@ class TelemetryOptions:
 # ----------------------------------------------------------------------------------------------------
 # Geometry
 # ----------------------------------------------------------------------------------------------------
+class GeodeticTracker:
+    """``RunwayFrame.geodetic_from_runway`` for a point that moves a little between calls, in fewer steps.
+
+    The same Newton inversion of the adapter's exact forward map
+    (``runway_from_geodetic``) to the same 1e-6 m, but started from the
+    previous fix and with the Jacobian taken once at the first fix (it changes
+    by about distance / Earth radius, so each step gains about four digits).
+    Falls back to the adapter's own inversion if it has not converged.
+    """
+
+    TOLERANCE_M = 1e-6          # the adapter's own convergence threshold
+    MAX_STEPS = 4
+    FD_STEP_RAD = 1e-7          # the adapter's finite-difference step
+
+    def __init__(self, frame: RunwayFrame):
+        self.frame = frame
+        self._last_lat_lon: tuple[float, float] | None = None
+        self._J_inv: np.ndarray | None = None
+
+    def _xy(self, lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:
+        return self.frame.runway_from_geodetic(lat_rad=lat_rad, lon_rad=lon_rad, h_m=h_m)[:2]
+
+    def __call__(self, p_runway_m: np.ndarray) -> tuple[float, float, float]:
+        if self._last_lat_lon is None:
+            lat, lon, h = self.frame.geodetic_from_runway(p_runway_m)
+            d = self.FD_STEP_RAD
+            xy = self._xy(lat, lon, h)
+            J = np.column_stack([(self._xy(lat + d, lon, h) - xy) / d, (self._xy(lat, lon + d, h) - xy) / d])
+            self._J_inv = np.linalg.inv(J)
+            self._last_lat_lon = (lat, lon)
+            return lat, lon, h
+        h = self.frame.elevation_m - float(p_runway_m[2])
+        target = np.asarray(p_runway_m[:2], dtype=float)
+        lat, lon = self._last_lat_lon
+        for _ in range(self.MAX_STEPS):
+            err = target - self._xy(lat, lon, h)
+            if math.hypot(err[0], err[1]) < self.TOLERANCE_M:
+                self._last_lat_lon = (lat, lon)
+                return lat, lon, h
+            dlat, dlon = self._J_inv @ err
+            lat, lon = lat + dlat, lon + dlon
+        lat, lon, h = self.frame.geodetic_from_runway(p_runway_m)
+        self._last_lat_lon = (lat, lon)
+        return lat, lon, h
+
+
 def _cov_upper_triangle(cov: np.ndarray) -> list[float]:
     """Row-major upper triangle (diagonal included) of a square matrix, as MAVLink covariance fields want."""
     n = cov.shape[0]
@@ -283,6 +329,7 @@ class TelemetryWriter:
         self.control_rate_hz = control_rate_hz
         self._periods = {name: control_rate_hz // rate for name, rate in self.params.rates_hz().items()}
         self._R_runway_to_ned = runway_frame.R_ned_to_runway.T
+        self._geodetic = GeodeticTracker(runway_frame)
         self.camera = camera
         self.marker_diameter_m = marker_diameter_m
         self._pacer = pacer
@@ -465,7 +512,7 @@ class TelemetryWriter:
                                              self._heading_ned_rad(state.yaw_runway_rad), p, q, r), t_s=state.t_s)
 
     def _global_position(self, state: AircraftState) -> None:
-        lat_rad, lon_rad, h_m = self.frame.geodetic_from_runway(state.p_runway_m)
+        lat_rad, lon_rad, h_m = self._geodetic(state.p_runway_m)
         v_ned = self._R_runway_to_ned @ state.v_runway_mps
         hdg_cdeg = int(round(math.degrees(self._heading_ned_rad(state.yaw_runway_rad)) * 100.0)) % 36000
         self._send(self._mav.global_position_int_encode(

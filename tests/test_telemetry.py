@@ -277,3 +277,9 @@ def test_unusable_live_targets_are_one_line_errors(tmp_path, url, words):
     assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_tlog_depends_only_on_the_simulation(tmp_path):
+    sc = load_scenario(ROOT / "scenarios" / "nominal.toml", overrides=("sim.max_time_s=4",))
+    logs = [(run_scenario(sc, out_dir=tmp_path / f"r{i}").out_dir / TLOG_NAME).read_bytes() for i in range(2)]
+    assert len(logs[0]) > 0 and logs[0] == logs[1]

@@ -15,7 +15,7 @@ from guidance.autoland import COND_NAV_UNHEALTHY, Phase, Transition
 from sim.camera_params import CameraParams
 from sim.messages import AircraftState, ControlCommand, MarkerDetection, NavEstimate, frozen_array
 from sim.params import ParamError
-from sim.telemetry import (CustomMode, RealTimePacer, TelemetryWriter, TlogSink, UdpSink, phase_for_custom_mode,
+from sim.telemetry import (CustomMode, GeodeticTracker, RealTimePacer, TelemetryWriter, TlogSink, UdpSink, phase_for_custom_mode,
                            read_tlog, statustext_events)
 from sim.telemetry_params import TelemetryParams
 from vision.camera_model import PinholeCamera
@@ -207,3 +207,16 @@ def test_udp_sink_counts_refused_sends_and_warns_once():
     sink.close()
     assert sink.send_errors > 0 and sink.sent + sink.send_errors == 20
     assert len(warnings) == 1 and "Connection refused" in warnings[0]
+
+
+def test_geodetic_tracker_agrees_with_the_adapter():
+    frame = _frame(heading_deg=70.0)
+    tracker = GeodeticTracker(frame)
+    rng = np.random.default_rng(3)
+    path = [np.array([-600.0 + 1.7 * k, 0.3 * math.sin(k / 20.0), -60.0 + 0.1 * k]) for k in range(400)]
+    jumps = [rng.uniform([-5000.0, -2000.0, -500.0], [5000.0, 2000.0, 0.0]) for _ in range(20)]
+    for p in path + jumps:
+        lat, lon, h = tracker(p)
+        np.testing.assert_allclose(frame.runway_from_geodetic(lat_rad=lat, lon_rad=lon, h_m=h), p, atol=2e-6)
+        ref = frame.geodetic_from_runway(p)
+        assert abs(lat - ref[0]) < 1e-12 and abs(lon - ref[1]) < 1e-12 and h == ref[2]
