@@ -72,14 +72,19 @@ class TelemetryError(ParamError):
 
 
 class CustomMode(IntEnum):
-    """HEARTBEAT.custom_mode for each guidance phase (MAV_AUTOPILOT_GENERIC, CUSTOM_MODE_ENABLED)."""
+    """HEARTBEAT.custom_mode for each guidance phase (MAV_AUTOPILOT_GENERIC, CUSTOM_MODE_ENABLED).
 
-    APPROACH = 1
-    FLARE = 2
-    TOUCHDOWN = 3
-    ROLLOUT = 4
-    STOPPED = 5
-    GO_AROUND = 6
+    Numbered from 101 so that tools which name every fixed-wing custom mode
+    after ArduPlane's (pymavlink's ``mode_string_v10``, MAVProxy) show
+    ``Mode(101)`` instead of a wrong ArduPlane mode name.
+    """
+
+    APPROACH = 101
+    FLARE = 102
+    TOUCHDOWN = 103
+    ROLLOUT = 104
+    STOPPED = 105
+    GO_AROUND = 106
 
     @classmethod
     def for_phase(cls, phase: Phase) -> "CustomMode":

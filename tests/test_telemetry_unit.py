@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 from pymavlink.quaternion import QuaternionBase
 
@@ -64,10 +65,15 @@ def _types(path, name):
     return [r for r in read_tlog(path) if r.msg.get_type() == name]
 
 
-def test_every_phase_has_its_own_flight_mode():
+def test_every_phase_has_its_own_flight_mode_that_no_tool_mistakes_for_arduplane():
     modes = {CustomMode.for_phase(p) for p in Phase}
     assert len(modes) == len(Phase)
     assert all(phase_for_custom_mode(int(CustomMode.for_phase(p))) is p for p in Phase)
+    enc = mavlink.MAVLink(None)
+    for mode in modes:
+        beat = enc.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC,
+                                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode), mavlink.MAV_STATE_ACTIVE)
+        assert mavutil.mode_string_v10(beat) == f"Mode({int(mode)})"
 
 
 def _detection_of(camera, p_body_m, color="blue"):
