@@ -89,7 +89,7 @@ def test_timestamps_are_the_simulation_clock(run):
     records = run["records"]
     t = np.array([r.t_s for r in records])
     assert np.all(np.diff(t) >= 0.0)
-    assert t[-1] == pytest.approx(run["summary"]["sim_time_s"], abs=1e-6)
+    assert t[-1] == pytest.approx(run["summary"]["sim_time_s"], abs=1e-4)  # outcome.json rounds to 0.1 ms
     # The run takes about a second of wall time; the log spans the simulated 47 s.
     assert run["summary"]["wall_time_s"] < 0.5 * t[-1]
     for r in records:

@@ -11,7 +11,8 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 from pymavlink.quaternion import QuaternionBase
 
-from aircraft.adapter import RunwayFrame, euler_to_R_body_to_ned
+from aircraft.adapter import RunwayFrame
+from sim.frames import R_body_to_level
 from guidance.autoland import COND_NAV_UNHEALTHY, Phase, Transition
 from sim.camera_params import CameraParams
 from sim.messages import AircraftState, ControlCommand, MarkerDetection, NavEstimate, frozen_array
@@ -45,7 +46,7 @@ def _state(t_s, *, p=(-100.0, 2.0, -10.0), v=(17.0, 0.0, 1.8)):
         R_body_to_runway=frozen_array(np.eye(3), (3, 3)), roll_rad=0.0, pitch_rad=0.0, yaw_runway_rad=0.0,
         omega_body_radps=zeros, accel_body_mps2=zeros, airspeed_mps=17.0, alpha_rad=0.05, beta_rad=0.0,
         alt_agl_m=-p[2], wind_runway_mps=zeros, gear_names=("nose", "left", "right"),
-        weight_on_wheels=(False, False, False), gear_force_body_N=(0.0, 0.0, 0.0), structure_contact=False,
+        weight_on_wheels=(False, False, False), gear_force_body_N=(0.0, 0.0, 0.0), structure_contacts=(),
         elevator_pos_rad=0.0, aileron_pos_rad=0.0, rudder_pos_rad=0.0, flap_pos_deg=30.0, throttle_norm=0.4,
         mass_kg=11.0)
 
@@ -90,7 +91,7 @@ def test_landing_target_angles_distance_and_body_frame_position(tmp_path):
     camera = writer.camera
     p_body = np.array([40.0, 3.0, 8.0])   # ahead, right and below the CG
     det, p_cam = _detection_of(camera, p_body, color="blue")
-    R_body_to_runway = euler_to_R_body_to_ned(0.05, -0.1, math.radians(10.0))
+    R_body_to_runway = R_body_to_level(roll_rad=0.05, pitch_rad=-0.1, yaw_rad=math.radians(10.0))
     writer.on_detections(t_s=1.25, detections=[det], R_body_to_runway=R_body_to_runway)
     writer.close()
     (rec,) = _types(path, "LANDING_TARGET")
