@@ -2,6 +2,8 @@
 
     autoland run SCENARIO [--out DIR] [--seed N] [--set KEY=VALUE ...]
                  [--mavlink udpout:HOST:PORT [--mavlink-remote]] [--realtime]
+    autoland run SCENARIO --video      # also DIR/camera.mp4, the onboard camera view
+    autoland render SCENARIO --distance-m D [--out FILE.png]
     autoland describe            # every scenario key with unit, range and default
 
 Errors the user can fix (a bad scenario, an unusable output directory, a
@@ -15,6 +17,7 @@ import time
 from pathlib import Path
 
 from aircraft.adapter import AircraftError
+from sim.camera.gl import RenderError
 from sim.loop import OutputError
 from sim.params import ParamError, describe
 
@@ -32,6 +35,13 @@ def _parser() -> argparse.ArgumentParser:
                      help="also stream the MAVLink telemetry live, e.g. udpout:127.0.0.1:14550 (loopback only)")
     run.add_argument("--mavlink-remote", action="store_true", help="let --mavlink send to a host other than loopback")
     run.add_argument("--realtime", action="store_true", help="pace the run to the wall clock (for a live viewer)")
+    run.add_argument("--video", action="store_true", help="render the camera every frame and write DIR/camera.mp4")
+    render = sub.add_parser("render", help="write one camera frame seen from the approach path")
+    render.add_argument("scenario", help="scenario TOML file")
+    render.add_argument("--distance-m", type=float, required=True, help="distance before the threshold, m")
+    render.add_argument("--out", type=Path, default=Path("frame.png"), help="PNG file to write (default frame.png)")
+    render.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario key (repeatable)")
     sub.add_parser("describe", help="list every scenario key with its unit, range and default")
     return parser
 
@@ -46,7 +56,7 @@ def _cmd_run(args) -> int:
     out = args.out
     if out is None:
         out = Path("runs") / f"{Path(args.scenario).stem}-seed{scenario.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    result = run_scenario(scenario, out_dir=out, telemetry=telemetry)
+    result = run_scenario(scenario, out_dir=out, telemetry=telemetry, video=args.video)
     s = result.summary
     td = s["touchdown"]
     print(f"outcome: {s['outcome']}")
@@ -58,6 +68,21 @@ def _cmd_run(args) -> int:
     print(f"simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall")
     print(f"logs: {result.out_dir}/outcome.json, {result.out_dir}/steps/ (pandas.read_parquet)")
     print(f"telemetry: {result.out_dir}/telemetry.tlog (MAVLink 2 tlog)")
+    if s["camera"]["video"]:
+        print(f"video: {result.out_dir}/{s['camera']['video']} ({s['camera']['frames']} frames)")
+    return 0
+
+
+def _cmd_render(args) -> int:
+    from sim.camera.approach import render_approach_frame
+    from sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, overrides=tuple(args.overrides))
+    if args.out.parent and not args.out.parent.exists():
+        raise OutputError(f"directory {str(args.out.parent)!r} does not exist; create it or pass another --out")
+    render_approach_frame(scenario, distance_m=args.distance_m, out_path=args.out)
+    print(f"frame: {args.out} ({scenario.camera.width}x{scenario.camera.height}, {args.distance_m:.0f} m "
+          f"before the threshold on the {scenario.guidance.glide_slope_deg:g} deg glide path)")
     return 0
 
 
@@ -74,8 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _cmd_run(args)
+        if args.command == "render":
+            return _cmd_render(args)
         return _cmd_describe(args)
-    except (ParamError, AircraftError, OutputError) as exc:
+    except (ParamError, AircraftError, OutputError, RenderError) as exc:
         print(f"autoland: error: {exc}", file=sys.stderr)
         return 2
 

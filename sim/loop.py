@@ -98,10 +98,13 @@ def _round(value: float, digits: int = 4) -> float:
 class Simulation:
     """The blocks of one run, wired in the order of the block diagram."""
 
-    def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None):
+    def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None,
+                 video: bool = False):
         self.scenario = scenario
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
+        # Independent streams for the blocks that draw random numbers, all from the run's one seed.
+        rng_aircraft, rng_camera = self.rng.spawn(2)
         self.clock = Clock(base_rate_hz=scenario.sim.rate_hz)
         self.control_period = self.clock.period_ticks(rate_hz=scenario.sim.control_rate_hz,
                                                       name="sim.control_rate_hz")
@@ -110,7 +113,7 @@ class Simulation:
                                        rate_hz=scenario.sim.rate_hz)
         self.trimmed = self.aircraft.reset(initial=scenario.initial, wind=scenario.wind, flaps_norm=g.flaps_norm,
                                            glide_slope_deg=g.glide_slope_deg, throttle_norm=g.throttle_trim_norm,
-                                           rng=self.rng)
+                                           rng=rng_aircraft)
         gear = self.aircraft.gear_positions_body_m
         mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
         if scenario.navigation.source != "truth":
@@ -125,6 +128,20 @@ class Simulation:
                                             wing_area_m2=self.aircraft.wing_area_m2)
         self.monitor = LandingMonitor(limits=self.limits, wheel_half_track_m=float(np.max(np.abs(mains[:, 1]))))
         self.log = StepLog(out_dir / "steps")
+        self.camera, self.camera_period, self.video = None, 0, None
+        if scenario.camera.enabled or video:
+            self.camera_period = self.clock.period_ticks(rate_hz=scenario.camera.rate_hz, name="camera.rate_hz")
+            if self.camera_period % self.control_period:
+                raise ParamError(f"camera.rate_hz: {scenario.camera.rate_hz} Hz is not a divisor of the "
+                                 f"{scenario.sim.control_rate_hz} Hz control rate; pick one that is")
+            from sim.camera.renderer import CameraRenderer  # OpenGL is loaded only when a camera is flown
+            self.camera = CameraRenderer.from_scenario(scenario, rng=rng_camera)
+            if video:
+                from sim.camera.video import VideoWriter, draw_time
+                self.video = VideoWriter(out_dir / "camera.mp4", fps=scenario.camera.rate_hz,
+                                         width_px=scenario.camera.width, height_px=scenario.camera.height,
+                                         overlay=draw_time)
+        self.frames_rendered = 0
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
                                                  options=telemetry)
 
@@ -139,6 +156,11 @@ class Simulation:
             while tick <= max_tick:
                 t_s = clock.time_s(tick)
                 state = aircraft.state(tick=tick, t_s=t_s)
+                if self.camera is not None and tick % self.camera_period == 0:
+                    frame = self.camera.render(state)
+                    self.frames_rendered += 1
+                    if self.video is not None:
+                        self.video.write(frame)
                 nav = nav_block.update(state)
                 cmd = guidance.update(nav)
                 aircraft.apply(cmd)
@@ -158,6 +180,10 @@ class Simulation:
         finally:
             self.log.close()
             self.telemetry.close()
+            if self.video is not None:
+                self.video.close()
+            if self.camera is not None:
+                self.camera.close()
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)
         outcome = classify(monitor=self.monitor, ended_by=ended_by)
@@ -215,6 +241,8 @@ class Simulation:
             "phases": [{"t_s": _round(tr.t_s), "from": tr.from_phase.value, "to": tr.to_phase.value,
                         "condition": tr.condition, "detail": tr.detail} for tr in self.guidance.transitions],
             "aborted_by": stop.signal_name,
+            "camera": {"frames": self.frames_rendered,
+                       "video": "camera.mp4" if self.video is not None else None},
             "structure_contact": list(self.monitor.structure_contact_parts),
             "log": {"steps": "steps", "rows": self.log.rows_written},
             "telemetry": self.telemetry.summary(),
@@ -222,9 +250,11 @@ class Simulation:
         }
 
 
-def run_scenario(scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None) -> RunResult:
-    """Run one scenario headless, writing DIR/outcome.json, DIR/steps/ (Parquet parts) and DIR/telemetry.tlog."""
+def run_scenario(scenario: Scenario, *, out_dir: Path, video: bool = False,
+                 telemetry: TelemetryOptions | None = None) -> RunResult:
+    """Run one scenario headless, writing DIR/outcome.json, DIR/steps/ (Parquet parts), DIR/telemetry.tlog
+    and, with ``video``, DIR/camera.mp4."""
     out_dir = prepare_out_dir(out_dir)
-    sim = Simulation(scenario, out_dir=out_dir, telemetry=telemetry)
+    sim = Simulation(scenario, out_dir=out_dir, telemetry=telemetry, video=video)
     with stop_on_signals(StopFlag()) as stop:
         return sim.run(stop=stop)

@@ -53,3 +53,33 @@ def test_sigterm_ends_the_run_as_aborted_with_a_readable_log(tmp_path):
     assert s["outcome"] == "aborted" and s["aborted_by"] == "SIGTERM"
     log = pd.read_parquet(out / "steps")
     assert len(log) == s["log"]["rows"] > 0
+
+
+def test_render_writes_one_approach_frame(tmp_path):
+    import cv2
+
+    out = tmp_path / "f.png"
+    proc = _autoland("render", "scenarios/nominal.toml", "--distance-m", "120", "--out", str(out),
+                     "--set", "camera.width=320", "--set", "camera.height=240")  # small: the test checks the file
+    assert proc.returncode == 0, proc.stderr
+    img = cv2.imread(str(out))
+    assert img.shape == (240, 320, 3) and img.std() > 5.0
+
+
+def test_video_has_one_frame_per_camera_period(tmp_path):
+    import cv2
+
+    out = tmp_path / "v"
+    proc = _autoland("run", "scenarios/nominal.toml", "--out", str(out), "--video", "--set", "camera.width=160",
+                     "--set", "camera.height=120", "--set", "camera.rate_hz=10")  # small and slow: counts frames
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((out / "outcome.json").read_text())
+    cap = cv2.VideoCapture(str(out / "camera.mp4"))
+    n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert n == s["camera"]["frames"] == int(s["sim_time_s"] * 10) + 1
+
+
+def test_camera_rate_must_be_a_multiple_of_the_control_period(tmp_path):
+    proc = _autoland("run", "scenarios/nominal.toml", "--out", str(tmp_path / "x"), "--video",
+                     "--set", "camera.rate_hz=40", "--set", "sim.control_rate_hz=30")
+    assert proc.returncode == 2 and "camera.rate_hz" in proc.stderr
