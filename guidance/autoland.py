@@ -211,11 +211,12 @@ class AutolandGuidance:
             # no slower than over flare_throttle_s: a downdraft in the flare is met with power.
             ramp = clamp((t - self._flare_entry_t_s) / p.flare_throttle_s, 0.0, 1.0)
             speed_throttle = i.speed.update(error=p.approach_airspeed_mps - nav.airspeed_mps, dt_s=dt)
-            throttle = speed_throttle * max(frac, 1.0 - ramp) if p.flare_power_hold else \
-                self._flare_entry_throttle * (1.0 - ramp)
+            keep = 1.0 if nav.airspeed_mps < p.min_airspeed_mps else max(frac, 1.0 - ramp)  # never cut power near the stall
+            throttle = speed_throttle * keep if p.flare_power_hold else self._flare_entry_throttle * (1.0 - ramp)
             if h_wheel < p.decrab_height_m:
                 rudder += p.decrab_kp_norm_per_rad * nav.yaw_runway_rad
-                roll_cmd = clamp(-p.drift_kp_rad_per_mps * vy, -math.radians(8.0), math.radians(8.0))
+                drift = vy + p.decrab_centreline_k_per_s * y
+                roll_cmd = clamp(-p.drift_kp_rad_per_mps * drift, -math.radians(8.0), math.radians(8.0))
         else:  # TOUCHDOWN, ROLLOUT, STOPPED: on the ground
             vz_cmd = 0.0
             elapsed = t - self._touchdown_t_s

@@ -65,6 +65,9 @@ class GuidanceParams:
     decrab_kp_norm_per_rad: float = param(1.5, unit="1/rad", lo=0.0, hi=10.0, doc="rudder per heading error in the decrab")
     drift_kp_rad_per_mps: float = param(0.08, unit="rad/(m/s)", lo=0.0, hi=2.0,
                                         doc="bank into wind per m/s of lateral drift, below the decrab height")
+    decrab_centreline_k_per_s: float = param(0.3, unit="1/s", lo=0.0, hi=5.0,
+                                             doc="below the decrab height, metres off the centreline count as this many "
+                                                 "m/s of drift in the bank-into-wind law")
     # --- rollout -----------------------------------------------------------------------------------
     derotate_pitch_rate_dps: float = param(3.0, unit="deg/s", lo=0.1, hi=30.0, doc="nose lowering rate after touchdown")
     steer_kp_norm_per_m: float = param(0.08, unit="1/m", lo=0.0, hi=5.0, doc="nose-wheel steering per metre off centreline")

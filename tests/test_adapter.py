@@ -123,3 +123,39 @@ def test_clean_stall_speed_lies_between_14_and_18_mps(airspeed_mps, holds):
     height_lost_m = 150.0 - min(s.alt_agl_m for s in last)
     reached = abs(np.mean([s.airspeed_mps for s in last]) - airspeed_mps) < 1.0
     assert (height_lost_m < 2.0 and reached) == holds
+
+
+def test_power_off_glide_ratio_matches_the_drag_polar():
+    """Glide at 18 m/s, motor off: L/D = 1/tan(gamma) must match CL/CD of the cited polar.
+
+    CD = 0.043 (B&M CD0) + 0.010 (gear) + CL^2 / (pi e AR) with e = 0.9, AR = 15.2, plus elevator drag.
+    """
+    sc, ac = _aircraft()
+    ac.reset(initial=_initial(airspeed_mps=18.0, altitude_m=400.0), wind=CALM, flaps_norm=0.0, glide_slope_deg=3.0,
+             throttle_norm=0.0, rng=np.random.default_rng(0))
+    dt, n = 1.0 / 60.0, sc.sim.rate_hz // 60
+    pitch = PI(kp=-0.03, ki=-0.01, lo=-0.4, hi=0.3)   # airspeed above target -> pitch up
+    elev = PI(kp=5.0, ki=3.0, lo=-1.0, hi=1.0)
+    pitch.preset(output=ac.state(tick=0, t_s=0.0).pitch_rad)
+    states = []
+    for k in range(60 * 40):
+        s = ac.state(tick=k * n, t_s=k * dt)
+        theta_cmd = pitch.update(error=18.0 - s.airspeed_mps, dt_s=dt)
+        e = -elev.update(error=theta_cmd - s.pitch_rad, dt_s=dt) + 0.15 * s.omega_body_radps[1]
+        ac.apply(ControlCommand(t_s=k * dt, elevator_norm=e, aileron_norm=-2.0 * s.roll_rad, rudder_norm=0.0,
+                                throttle_norm=0.0))
+        ac.step(n)
+        states.append(s)
+    last = states[-900:]   # the final 15 s
+    sink = np.mean([s.v_runway_mps[2] for s in last])
+    ground = np.mean([s.groundspeed_mps for s in last])
+    v = np.mean([s.airspeed_mps for s in last])
+    assert abs(v - 18.0) < 0.3
+    ld_measured = ground / sink
+    print(f"glide ratio measured {ld_measured:.2f}")
+    s = last[-1]
+    rho = 1.225 * math.exp(-(400.0 + 300.0) / 8500.0)
+    cl = s.mass_kg * G_MPS2 / (0.5 * rho * v ** 2 * 0.55)
+    cd = 0.053 + cl ** 2 * 0.023202 + 0.0135 * abs(s.elevator_pos_rad)
+    assert ld_measured == pytest.approx(cl / cd, rel=0.10)
+    assert 9.0 < ld_measured < 16.0   # the clean Aerosonde polar's (L/D)max is 15.8 with CD0 = 0.043

@@ -53,9 +53,9 @@ def test_scenario_lands_in_the_touchdown_box(name, tmp_path):
 
 
 def test_gusty_over_seeds_lands_or_goes_around_never_crashes(tmp_path):
-    """Moderate turbulence is a dispersion: over ten seeds, measured 6 landed and 4 went around."""
+    """Moderate turbulence is a dispersion: over seeds 1-10, measured 6 landed and 4 went around."""
     outcomes = []
-    for seed in (3, 11, 12, 13, 14, 15, 16, 17, 18, 19):
+    for seed in range(1, 11):
         sc = load_scenario(ROOT / "scenarios" / "gusty.toml", seed=seed)
         outcomes.append(run_scenario(sc, out_dir=tmp_path / f"s{seed}").summary["outcome"])
     assert set(outcomes) <= {"landed", "go_around"}, outcomes
