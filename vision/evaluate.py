@@ -1,0 +1,130 @@
+"""Scoring detections against ground truth, and the paper-style accuracy experiment.
+
+Ground truth objects need: ``color``, ``bbox`` (x0, y0, x1, y1), ``mask``
+(bool crop of the unoccluded marker), ``scored`` and ``visible_fraction``
+(see ``tests/photo_synth.py``).  A detection matches a marker when it has
+the marker's colour and its centre pixel lies in the marker mask dilated by
+``match_margin_px``; matching is one-to-one, best score first.  Every
+unmatched detection is a false positive, except one on a marker that is not
+scored (cut by the image border or smaller than 4 px).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+MATCH_MARGIN_PX = 2
+
+
+@dataclass(frozen=True)
+class ImageScore:
+    found: tuple[bool, ...]          # per ground-truth marker
+    n_false_positives: int
+
+
+def _inside(det, truth, margin_px: int) -> bool:
+    x0, y0, x1, y1 = truth.bbox
+    u, v = int(math.floor(det.u_px)), int(math.floor(det.v_px))
+    if not (x0 - margin_px <= u < x1 + margin_px and y0 - margin_px <= v < y1 + margin_px):
+        return False
+    m = np.pad(truth.mask.astype(np.uint8), margin_px)
+    if margin_px:
+        m = cv2.dilate(m, np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8))
+    return bool(m[v - y0 + margin_px, u - x0 + margin_px])
+
+
+def score_image(detections, truths, *, match_margin_px: int = MATCH_MARGIN_PX) -> ImageScore:
+    found = [False] * len(truths)
+    fp = 0
+    for d in sorted(detections, key=lambda d: -d.score):
+        hit = None
+        any_marker = False
+        for k, t in enumerate(truths):
+            if _inside(d, t, match_margin_px):
+                any_marker = any_marker or not t.scored
+                if d.color == t.color and not found[k]:
+                    hit = k
+                    break
+        if hit is not None:
+            found[hit] = True
+        elif not any_marker:
+            fp += 1
+    return ImageScore(found=tuple(found), n_false_positives=fp)
+
+
+OCCLUSION_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+
+@dataclass
+class SetResult:
+    """Accumulated scores over a set of images."""
+
+    per_color_found: dict
+    per_color_total: dict
+    per_condition: dict              # (condition, occluded) -> [found, total]
+    n_images: int = 0
+    n_false_positives: int = 0
+    occ_found: list = None           # per occlusion bin
+    occ_total: list = None
+    per_color_found_le60: dict = None
+    per_color_total_le60: dict = None
+    times_ms: list = None
+
+    @classmethod
+    def empty(cls, colors) -> "SetResult":
+        z = {c: 0 for c in colors}
+        return cls(per_color_found=dict(z), per_color_total=dict(z), per_condition={}, occ_found=[0] * 10,
+                   occ_total=[0] * 10, per_color_found_le60=dict(z), per_color_total_le60=dict(z), times_ms=[])
+
+    def add(self, photo, detections, elapsed_ms: float) -> ImageScore:
+        s = score_image(detections, photo.markers)
+        self.n_images += 1
+        self.n_false_positives += s.n_false_positives
+        self.times_ms.append(elapsed_ms)
+        key = (photo.condition, photo.occluded)
+        cell = self.per_condition.setdefault(key, [0, 0])
+        for t, f in zip(photo.markers, s.found):
+            if not t.scored:
+                continue
+            self.per_color_total[t.color] += 1
+            self.per_color_found[t.color] += f
+            cell[0] += f
+            cell[1] += 1
+            occ = 1.0 - t.visible_fraction
+            b = min(int(occ * 10), 9)
+            self.occ_total[b] += 1
+            self.occ_found[b] += f
+            if occ <= 0.6:
+                self.per_color_total_le60[t.color] += 1
+                self.per_color_found_le60[t.color] += f
+        return s
+
+    def accuracy_pct(self, color: str, *, max_occlusion_60: bool = False) -> float:
+        f = (self.per_color_found_le60 if max_occlusion_60 else self.per_color_found)[color]
+        n = (self.per_color_total_le60 if max_occlusion_60 else self.per_color_total)[color]
+        return 100.0 * f / n if n else float("nan")
+
+    def found_up_to_occlusion(self, *, min_recall: float = 0.9) -> float:
+        """Largest occlusion fraction such that every 10 percent bin up to it has recall >= min_recall."""
+        edge = 0.0
+        for b in range(10):
+            if self.occ_total[b] == 0:
+                continue
+            if self.occ_found[b] / self.occ_total[b] < min_recall:
+                break
+            edge = OCCLUSION_BINS[b + 1]
+        return edge
+
+
+def run_set(photos, detect, colors) -> SetResult:
+    """Run ``detect(image)`` over photos and score it."""
+    import time
+    res = SetResult.empty(colors)
+    for p in photos:
+        t0 = time.perf_counter()
+        dets = detect(p.image_rgb)
+        res.add(p, dets, (time.perf_counter() - t0) * 1e3)
+    return res
