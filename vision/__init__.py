@@ -1,1 +1,6 @@
-"""Vision: the shared camera model, the marker layout and (later) detection and pose."""
+"""Vision: the shared camera model, the marker layout, the colour-marker detector and the position fix."""
+from vision.detector import DetectionHint, PredictedMarker, detect_markers, detect_markers_paper
+from vision.pose import PoseParams, estimate_pose
+
+__all__ = ["detect_markers", "detect_markers_paper", "DetectionHint", "PredictedMarker", "estimate_pose",
+           "PoseParams"]

@@ -1,0 +1,96 @@
+"""estimate_pose: exact projections, covariance consistency (NEES), under-determined cases."""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from sim.messages import MarkerDetection
+from sim.scenario import load_scenario
+from vision import PoseParams, estimate_pose
+from vision.camera_model import PinholeCamera
+from vision.layout import MarkerLayout
+
+
+def euler_R(roll, pitch, yaw):
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return Rz @ Ry @ Rx
+
+
+def setup(markers=4, range_m=120.0, glide_deg=5.0):
+    sc = load_scenario(None, overrides=(f"runway.markers={markers}",))
+    cam = PinholeCamera.from_params(sc.camera)
+    layout = MarkerLayout.from_runway(sc.runway)
+    mid_x = layout.positions_runway_m[:, 0].mean()
+    g = math.radians(glide_deg)
+    p_body = np.array([mid_x - range_m * math.cos(g), 1.5, -range_m * math.sin(g)])
+    # nose pointed at the markers: pitch down by the glide angle minus the camera's -10 deg mount
+    R_b2r = euler_R(math.radians(2.0), -g + math.radians(10.0) - math.atan2(-p_body[2], mid_x - p_body[0]) + g, 0.01)
+    return cam, layout, p_body, R_b2r
+
+
+def detections(cam, layout, p_body, R_b2r, *, idx=None, rng=None, params=PoseParams(), t_s=1.25):
+    R_c2r, p_cam = cam.pose_in_runway(R_body_to_runway=R_b2r, p_body_runway_m=p_body)
+    uv, front = cam.project(layout.positions_runway_m, R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+    assert front.all() and cam.in_image(uv).all()
+    out = []
+    for k in (range(len(layout.markers)) if idx is None else idx):
+        m = layout.markers[k]
+        radius = m.diameter_m / 2 * cam.fx_px / np.linalg.norm(np.array(m.p_runway_m) - p_cam)
+        u, v = uv[k]
+        if rng is not None:
+            s = max(params.sigma_min_px, params.sigma_per_radius * radius)
+            u, v = u + rng.normal(0, s), v + rng.normal(0, s)
+        out.append(MarkerDetection(color=m.color, u_px=u, v_px=v, radius_px=radius, score=1.0, t_s=t_s))
+    return out
+
+
+@pytest.mark.parametrize("markers", [4, 6, 8])
+def test_pnp_exact_projections_recover_position(markers):
+    cam, layout, p_body, R = setup(markers=markers)
+    fix = estimate_pose(detections(cam, layout, p_body, R), cam, layout)
+    assert fix is not None and fix.method == "pnp" and fix.n_markers == markers
+    assert np.allclose(fix.p_body_runway_m, p_body, atol=1e-3)
+    assert fix.t_s == 1.25
+    R_c2r, p_cam = cam.pose_in_runway(R_body_to_runway=R, p_body_runway_m=p_body)
+    assert np.allclose(fix.p_cam_runway_m, p_cam, atol=1e-3)
+
+
+def test_ground_rays_exact_with_attitude():
+    cam, layout, p_body, R = setup()
+    for idx in ([0, 1], [1, 2, 3]):
+        fix = estimate_pose(detections(cam, layout, p_body, R, idx=idx), cam, layout, attitude=R)
+        assert fix is not None and fix.method == "ground_rays" and fix.n_markers == len(idx)
+        assert np.allclose(fix.p_body_runway_m, p_body, atol=1e-4)
+
+
+def test_under_determined_returns_none():
+    cam, layout, p_body, R = setup()
+    dets = detections(cam, layout, p_body, R)
+    assert estimate_pose(dets[:3], cam, layout) is None          # < 4 markers and no attitude
+    assert estimate_pose(dets[:1], cam, layout, attitude=R) is None  # one marker: 2 equations, 3 unknowns
+    assert estimate_pose([], cam, layout, attitude=R) is None
+
+
+@pytest.mark.parametrize("method_idx", [None, [0, 1, 3]])
+def test_nees_is_chi2_3(method_idx):
+    """Normalised estimation error squared over N noisy trials: mean within the chi2(3N)/N 95 % bounds."""
+    cam, layout, p_body, R = setup(range_m=150.0)
+    rng = np.random.default_rng(11)
+    N = 300
+    nees = []
+    for _ in range(N):
+        dets = detections(cam, layout, p_body, R, idx=method_idx, rng=rng)
+        fix = estimate_pose(dets, cam, layout, attitude=R if method_idx else None)
+        e = fix.p_body_runway_m - p_body
+        nees.append(float(e @ np.linalg.solve(fix.cov_runway_m2, e)))
+    nees = np.array(nees)
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 3 * N) / N
+    assert lo <= nees.mean() <= hi, (nees.mean(), lo, hi)
+    # the distribution too: the fraction inside the chi2(3) 95 % interval is about 95 %
+    a, b = stats.chi2.ppf([0.025, 0.975], 3)
+    inside = np.mean((nees >= a) & (nees <= b))
+    assert 0.91 <= inside <= 0.99, inside

@@ -1,0 +1,212 @@
+"""Position fix from detected markers: planar PnP (>= 4 markers) or attitude-aided ground rays (2-3).
+
+:func:`estimate_pose` returns a :class:`sim.messages.PoseFix` with the camera
+and CG positions in the runway frame and the covariance of the CG position,
+or ``None`` when the geometry does not determine the position.
+
+* Identities: a detection can only be a layout marker of its colour.  With 6
+  or 8 markers colours repeat, so every consistent assignment is solved and
+  the one with the smallest weighted reprojection error wins (and, with an
+  attitude, the PnP rotation must agree with it).
+* >= 4 markers: ``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE)`` (two solutions
+  of the planar problem, the better reprojection kept), refined with
+  ``cv2.solvePnPRefineLM``.
+* 2-3 markers and a known attitude (R_body_to_runway): the camera
+  orientation is known, so each marker's ray ``p_cam + lambda d_i`` must pass
+  through the marker on the ground plane z = 0; linear least squares for
+  ``p_cam`` then Gauss-Newton on the pixel residuals.
+* Covariance: pixel noise sigma_i = max(sigma_min_px, sigma_per_radius *
+  radius_i) per coordinate, propagated to first order: with A the Jacobian of
+  the projected pixels w.r.t. the unknowns (rotation perturbation and camera
+  position for PnP, camera position for ground rays), ``Cov = (A^T W A)^-1``,
+  W = diag(1 / sigma_i^2); the CG covariance adds the lever arm of the camera
+  mount through the rotation uncertainty.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sim.messages import MarkerDetection, PoseFix, frozen_array
+from vision.camera_model import PinholeCamera
+from vision.layout import MarkerLayout
+
+
+@dataclass(frozen=True)
+class PoseParams:
+    sigma_min_px: float = 0.5        # pixel noise floor of a marker centre (per coordinate)
+    sigma_per_radius: float = 0.03   # ... growing with the apparent radius (centroid bias of big blobs)
+    max_condition: float = 1e12      # information matrices worse than this are under-determined
+    attitude_tolerance_deg: float = 10.0  # PnP rotation must agree with a given attitude within this
+    max_assignments: int = 512       # cap on identity hypotheses with repeated colours
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _rotvec_to_R(w: np.ndarray) -> np.ndarray:
+    R, _ = cv2.Rodrigues(np.asarray(w, dtype=np.float64).reshape(3, 1))
+    return R
+
+
+def _project(K: np.ndarray, R_cam_to_runway: np.ndarray, p_cam: np.ndarray, P: np.ndarray) -> np.ndarray:
+    pc = (P - p_cam) @ R_cam_to_runway
+    return np.column_stack([K[0, 0] * pc[:, 0] / pc[:, 2] + K[0, 2], K[1, 1] * pc[:, 1] / pc[:, 2] + K[1, 2]])
+
+
+def _jacobian(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
+    """d(uv, flattened)/d(dtheta, p) by central differences; R = exp(dtheta) R0 (runway-frame perturbation)."""
+    n_par = 6 if with_rotation else 3
+    J = np.zeros((2 * len(P), n_par))
+    h = 1e-6
+    for k in range(n_par):
+        dp = np.zeros(n_par)
+        dp[k] = h * (1.0 if (with_rotation and k < 3) else max(1.0, float(np.linalg.norm(p0)) * 1e-3))
+        def f(x):
+            if with_rotation:
+                return _project(K, _rotvec_to_R(x[:3]) @ R0, p0 + x[3:], P).ravel()
+            return _project(K, R0, p0 + x, P).ravel()
+        J[:, k] = (f(dp) - f(-dp)) / (2 * dp[k])
+    return J
+
+
+def _sigmas(dets, params: PoseParams) -> np.ndarray:
+    return np.array([max(params.sigma_min_px, params.sigma_per_radius * d.radius_px) for d in dets])
+
+
+def _assignments(dets, layout: MarkerLayout, limit: int):
+    """All injective maps detection -> layout marker index with matching colours."""
+    cands = [[m.index for m in layout.markers if m.color == d.color] for d in dets]
+    if any(not c for c in cands):
+        return
+    count = 0
+    for combo in itertools.product(*cands):
+        if len(set(combo)) == len(combo):
+            yield combo
+            count += 1
+            if count >= limit:
+                return
+
+
+def _select(dets: list[MarkerDetection], layout: MarkerLayout) -> list[MarkerDetection]:
+    """Keep at most as many detections per colour as the layout has markers of it (best scores)."""
+    out = []
+    for color in set(layout.colors):
+        ds = sorted((d for d in dets if d.color == color), key=lambda d: -d.score)
+        out.extend(ds[:layout.colors.count(color)])
+    return out
+
+
+def _rot_angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    c = (np.trace(Ra.T @ Rb) - 1.0) / 2.0
+    return math.degrees(math.acos(float(np.clip(c, -1.0, 1.0))))
+
+
+def _solve_pnp(K, P, uv):
+    """Best IPPE solution refined by LM: (R_cam_to_runway, p_cam_runway, reprojection residuals)."""
+    obj = P.astype(np.float64).reshape(-1, 1, 3)
+    img = uv.astype(np.float64).reshape(-1, 1, 2)
+    try:
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE)
+    except cv2.error:
+        return []
+    sols = []
+    for rv, tv in zip(rvecs[:n], tvecs[:n]):
+        rv, tv = cv2.solvePnPRefineLM(obj, img, K, None, rv.copy(), tv.copy())
+        R_w2c = _rotvec_to_R(rv)
+        R_c2w = R_w2c.T
+        p_cam = (-R_c2w @ tv).ravel()
+        res = _project(K, R_c2w, p_cam, P) - uv
+        sols.append((R_c2w, p_cam, res))
+    return sols
+
+
+def _ground_rays(K, R_c2w, P, uv, w):
+    """Camera position with known orientation: linear LS on ray/marker collinearity, then Gauss-Newton."""
+    Kinv = np.linalg.inv(K)
+    rows, rhs = [], []
+    for Pi, (u, v) in zip(P, uv):
+        d = R_c2w @ (Kinv @ np.array([u, v, 1.0]))
+        d /= np.linalg.norm(d)
+        S = _skew(d)
+        rows.append(S)
+        rhs.append(S @ Pi)
+    A = np.vstack(rows)
+    p, *_ = np.linalg.lstsq(A, np.concatenate(rhs), rcond=None)
+    for _ in range(10):
+        r = (_project(K, R_c2w, p, P) - uv).ravel()
+        J = _jacobian(K, R_c2w, p, P, with_rotation=False)
+        step = np.linalg.solve(J.T @ (w[:, None] * J), -J.T @ (w * r))
+        p = p + step
+        if np.linalg.norm(step) < 1e-9 * max(1.0, np.linalg.norm(p)):
+            break
+    return p, _project(K, R_c2w, p, P) - uv
+
+
+def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layout: MarkerLayout,
+                  attitude: np.ndarray | None = None, *, params: PoseParams = PoseParams()) -> PoseFix | None:
+    """Position fix from one frame's detections (see the module docstring).
+
+    ``attitude``: R_body_to_runway (3x3), needed with fewer than 4 markers.
+    Returns None when fewer than 2 usable markers are detected, when fewer
+    than 4 are detected and no attitude is given, or when the geometry is
+    degenerate (all markers on one line through the camera, etc.).
+    """
+    dets = _select(list(detections), layout)
+    n = len(dets)
+    if n < 2 or (n < 4 and attitude is None):
+        return None
+    K = camera.K
+    uv = np.array([[d.u_px, d.v_px] for d in dets])
+    sig = _sigmas(dets, params)
+    w = np.repeat(1.0 / sig ** 2, 2)
+    P_all = layout.positions_runway_m
+    R_att = None
+    if attitude is not None:
+        R_att = np.asarray(attitude, dtype=np.float64) @ camera.R_cam_to_body
+    best = None
+    for combo in _assignments(dets, layout, params.max_assignments):
+        P = P_all[list(combo)]
+        if n >= 4:
+            for R_c2w, p_cam, res in _solve_pnp(K, P, uv):
+                if R_att is not None and _rot_angle_deg(R_c2w, R_att) > params.attitude_tolerance_deg:
+                    continue
+                if (p_cam[2] >= 0) or np.any(((P - p_cam) @ R_c2w)[:, 2] <= 0):
+                    continue  # camera below the ground or markers behind it
+                cost = float(np.sum(w * res.ravel() ** 2))
+                if best is None or cost < best[0]:
+                    best = (cost, R_c2w, p_cam, P, "pnp")
+        else:
+            p_cam, res = _ground_rays(K, R_att, P, uv, w)
+            if p_cam[2] >= 0 or np.any(((P - p_cam) @ R_att)[:, 2] <= 0):
+                continue
+            cost = float(np.sum(w * res.ravel() ** 2))
+            if best is None or cost < best[0]:
+                best = (cost, R_att, p_cam, P, "ground_rays")
+    if best is None:
+        return None
+    _, R_c2w, p_cam, P, method = best
+    with_rot = method == "pnp"
+    J = _jacobian(K, R_c2w, p_cam, P, with_rotation=with_rot)
+    info = J.T @ (w[:, None] * J)
+    if np.linalg.cond(info) > params.max_condition:
+        return None
+    cov = np.linalg.inv(info)
+    cov = 0.5 * (cov + cov.T)
+    R_b2r = np.asarray(attitude, dtype=np.float64) if attitude is not None else R_c2w @ camera.R_cam_to_body.T
+    p_body = camera.body_position_from_camera(R_body_to_runway=R_b2r, p_cam_runway_m=p_cam)
+    if with_rot:
+        lever = R_b2r @ np.asarray(camera.p_cam_body_m)
+        G = np.hstack([_skew(lever), np.eye(3)])  # p_body = p_cam - exp(dtheta) lever
+        cov_body = G @ cov @ G.T
+    else:
+        cov_body = cov
+    t_vals = [d.t_s for d in dets if not math.isnan(d.t_s)]
+    t_s = t_vals[0] if t_vals else float("nan")
+    return PoseFix(t_s=t_s, p_body_runway_m=frozen_array(p_body, (3,)), p_cam_runway_m=frozen_array(p_cam, (3,)),
+                   cov_runway_m2=frozen_array(cov_body, (3, 3)), n_markers=n, method=method)
