@@ -471,12 +471,14 @@ def _ellipse_axes(cov: np.ndarray) -> tuple[float, float]:
 
 def synth_photo(rng: np.random.Generator, *, condition: str = "normal", occluded: bool = False,
                 scene: str = "paper", range_m: float | None = None, camera: SynthCamera = SynthCamera(),
-                occlusion_fraction: float | None = None) -> SynthPhoto:
+                occlusion_fraction: float | None = None, with_markers: bool = True) -> SynthPhoto:
     """One synthetic photograph with ground truth.
 
     ``occluded``: one to four markers are partly covered by objects, each by a
     fraction drawn uniformly from 0.05-0.9 (or ``occlusion_fraction``).
     ``scene="approach"`` needs ``range_m`` (20-300 m) or draws it.
+    ``with_markers=False``: the same scene without the markers (distractors only:
+    stains, lines, shadows, glare, flare ghosts); ground truth is empty.
     """
     if condition not in CONDITIONS:
         raise ValueError(f"condition {condition!r} unknown; choose one of {', '.join(CONDITIONS)}")
@@ -487,6 +489,9 @@ def synth_photo(rng: np.random.Generator, *, condition: str = "normal", occluded
         sc = _scene_approach(rng, cam, rng.uniform(20, 300) if range_m is None else range_m)
     else:
         raise ValueError(f"scene {scene!r} unknown; use 'paper' or 'approach'")
+    if not with_markers:
+        sc["centres"], sc["colors"] = [], []
+        occluded = False
     g = _Ground(cam, sc["R"], sc["p"])
     albedo, full = _albedo(rng, cam, g, sc)
     E = albedo * _illumination(rng, cam, g, sc)
@@ -534,6 +539,7 @@ def synth_photo(rng: np.random.Generator, *, condition: str = "normal", occluded
                                   semi_major_px=a, semi_minor_px=b, visible_fraction=vis,
                                   bbox=(int(x0), int(y0), int(x1), int(y1)), mask=m[y0:y1, x0:x1].copy(),
                                   scored=scored))
-    rng_m = float(np.linalg.norm(np.mean([[cx, cy, 0.0] for cx, cy in sc["centres"]], axis=0) - sc["p"]))
+    centroid = np.mean([[cx, cy, 0.0] for cx, cy in sc["centres"]], axis=0) if sc["centres"] else np.zeros(3)
+    rng_m = float(np.linalg.norm(centroid - sc["p"]))
     return SynthPhoto(image_rgb=img8, markers=tuple(truths), condition=condition, occluded=occluded,
                       scene=sc["scene"], range_m=rng_m, K=cam.K, R_cam_to_world=sc["R"], p_cam_world_m=sc["p"])

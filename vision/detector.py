@@ -104,7 +104,7 @@ class HoughParams:
     dp: float = 1.0                 # accumulator resolution = image resolution / dp
     min_dist_px: float = 20.0       # minimum distance between circle centres
     canny_high: float = 100.0       # upper Canny threshold (binary input: any value in (0, 255))
-    accumulator: float = 12.0       # accumulator threshold for centres
+    accumulator: float = 20.0       # accumulator threshold for centres
     min_radius_px: int = 3
     max_radius_px: int = 120
 
@@ -194,6 +194,7 @@ class FeatureParams:
     bg_downsample: int = 8          # local brightness is estimated on an image this many times smaller
     bg_blur_px: float = 2.0         # ... then blurred by this sigma (in downsampled pixels)
     ref_level: float = 128.0        # chroma is rescaled as if the local brightness were this
+    pre_blur_ksize: int = 3         # box filter before the features (sensor/uniform noise); 1 = none
 
 
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
@@ -204,6 +205,8 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> 
     brightness (a blurred, downsampled V) makes it invariant to exposure and
     to brightness gradients.  Cost: ~1 ms for 640x480.
     """
+    if params.pre_blur_ksize > 1:
+        img = cv2.blur(img, (params.pre_blur_ksize, params.pre_blur_ksize))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
     h, s, v = cv2.split(hsv)
     chroma = cv2.multiply(s, v, scale=1.0 / 255.0, dtype=cv2.CV_32F)

@@ -1,0 +1,176 @@
+"""Detector accuracy bench (the seed paper's Table I experiment) and position-fix error against range.
+
+    python bench/bench_detector.py [--seed 0] [--quick]
+
+Prints, for the paper pipeline and the blob pipeline: per-colour accuracy
+next to the paper's, per-condition detection rates, false positives per
+image, the occlusion fraction up to which markers are still found (every
+10 % occlusion bin with recall >= 90 %), median ms per 640x480 frame; then
+the same on approach-geometry images (20-300 m); then position-fix errors.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sim.messages import MarkerDetection  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+from tests.photo_synth import (CONDITIONS, PAPER_ACCURACY_PCT, PAPER_DETECTED_BY_CONDITION,  # noqa: E402
+                               PAPER_IMAGE_COUNTS, synth_photo)
+from vision import estimate_pose  # noqa: E402
+from vision.camera_model import PinholeCamera  # noqa: E402
+from vision.detector import COLORS, MarkerDetector, detect_markers, detect_markers_paper  # noqa: E402
+from vision.evaluate import run_set  # noqa: E402
+from vision.layout import MarkerLayout  # noqa: E402
+
+APPROACH_RANGES_M = (20, 40, 60, 80, 100, 130, 160, 200, 250, 300)
+
+
+def paper_set(rng, scale: float = 1.0):
+    photos = []
+    for cond in CONDITIONS:
+        for occ, n in zip((False, True), PAPER_IMAGE_COUNTS[cond]):
+            for _ in range(max(1, round(n * scale))):
+                photos.append(synth_photo(rng, condition=cond, occluded=occ, scene="paper"))
+    return photos
+
+
+def approach_set(rng, per_cell: int = 1):
+    return [synth_photo(rng, condition=c, scene="approach", range_m=float(r))
+            for c in CONDITIONS for r in APPROACH_RANGES_M for _ in range(per_cell)]
+
+
+def print_result(name, res, *, with_paper: bool):
+    print(f"\n== {name}: {res.n_images} images")
+    print("  colour   accuracy %   (occlusion <= 60 %)" + ("   paper Table I" if with_paper else ""))
+    for c in COLORS:
+        line = (f"  {c:7s}  {res.accuracy_pct(c):6.1f} ({res.per_color_found[c]}/{res.per_color_total[c]})"
+                f"   {res.accuracy_pct(c, max_occlusion_60=True):6.1f}")
+        if with_paper:
+            line += f"          {PAPER_ACCURACY_PCT[c]:.1f}"
+        print(line)
+    print(f"  false positives per image: {res.n_false_positives / res.n_images:.3f} "
+          f"({res.n_false_positives} in {res.n_images})")
+    print(f"  markers found (recall >= 90 % in every 10 % bin) up to occlusion: {res.found_up_to_occlusion():.1f}")
+    print("  recall by occlusion bin: " + " ".join(
+        f"{10 * b}-{10 * b + 10}%:{f}/{t}" for b, (f, t) in enumerate(zip(res.occ_found, res.occ_total)) if t))
+    print("  per condition (found/total markers):")
+    for (cond, occ), (f, t) in sorted(res.per_condition.items(), key=lambda kv: (CONDITIONS.index(kv[0][0]), kv[0][1])):
+        ref = ""
+        if with_paper:
+            n_img = PAPER_IMAGE_COUNTS[cond][int(occ)]
+            ref = f"   paper {sum(PAPER_DETECTED_BY_CONDITION[(cond, occ)])}/{4 * n_img}"
+        print(f"    {cond:15s} {'occ' if occ else 'no occ':6s} {f:4d}/{t:<4d} {100 * f / max(t, 1):5.1f} %{ref}")
+    print(f"  median detector time: {np.median(res.times_ms):.2f} ms per frame")
+
+
+def timing_640(photos, detect, n=60) -> float:
+    ts = []
+    for p in photos[:n]:
+        t0 = time.perf_counter()
+        detect(p.image_rgb)
+        ts.append((time.perf_counter() - t0) * 1e3)
+    return float(np.median(ts))
+
+
+def pose_reference_table(rng, trials=300):
+    """Monte Carlo: planar PnP, 4 markers on a 20 x 60 m rectangle, 3 deg glide path, 640x480, 0.5 px noise."""
+    from dataclasses import replace
+    sc = load_scenario(None, overrides=("runway.marker_spacing_m=60", "runway.marker_diameter_m=2",
+                                        "runway.marker_edge_inset_m=-1"))
+    layout = MarkerLayout.from_runway(sc.runway)
+    # the rectangle: y = +-10 m, x = 10 and 70 m
+    cam = replace(PinholeCamera.from_params(sc.camera), p_cam_body_m=(0.0, 0.0, 0.0))
+    mid = layout.positions_runway_m.mean(axis=0)
+    print("\n== position fix (PnP), 4 markers on a %.0f x %.0f m rectangle, 3 deg glide, 640x480, 0.5 px noise"
+          % (np.ptp(layout.positions_runway_m[:, 1]), np.ptp(layout.positions_runway_m[:, 0])))
+    print("  range m   median |err| along   cross   height (m)   median sqrt(trace cov)")
+    for rng_m in (50, 100, 200, 300, 400):
+        g = math.radians(3.0)
+        p = np.array([mid[0] - rng_m * math.cos(g), 0.0, -rng_m * math.sin(g)])
+        # camera looking at the marker centroid
+        z = (mid - p) / np.linalg.norm(mid - p)
+        x = np.cross(z, [0, 0, -1.0]); x /= np.linalg.norm(x)
+        R_c2r = np.column_stack([x, np.cross(z, x), z])
+        R_b2r = R_c2r @ cam.R_cam_to_body.T
+        uv, _ = cam.project(layout.positions_runway_m, R_cam_to_runway=R_c2r, p_cam_runway_m=p)
+        errs, sds = [], []
+        for _ in range(trials):
+            noisy = uv + rng.normal(0, 0.5, uv.shape)
+            dets = [MarkerDetection(color=m.color, u_px=u, v_px=v, radius_px=1.0, score=1.0)
+                    for m, (u, v) in zip(layout.markers, noisy)]
+            from vision.pose import PoseParams
+            fix = estimate_pose(dets, cam, layout, params=PoseParams(sigma_min_px=0.5, sigma_per_radius=0.0))
+            if fix is None:
+                continue
+            errs.append(np.abs(fix.p_cam_runway_m - p))
+            sds.append(math.sqrt(np.trace(fix.cov_runway_m2)))
+        e = np.median(errs, axis=0)
+        print(f"  {rng_m:7d}   {e[0]:8.2f}          {e[1]:6.2f}   {e[2]:6.2f}       {np.median(sds):8.2f}"
+              f"   ({len(errs)}/{trials} fixes)")
+    del R_b2r
+
+
+def pose_from_detector(photos, detector):
+    """End to end: blob detector on synthetic approach images -> estimate_pose, errors of the camera position."""
+    sc = load_scenario(None)
+    layout = MarkerLayout.from_runway(sc.runway)
+    from dataclasses import replace
+    cam = replace(PinholeCamera.from_params(sc.camera), p_cam_body_m=(0.0, 0.0, 0.0))
+    print("\n== position fix from detections on approach images (blob detector, all conditions)")
+    print("  range m   fixes   median |err| along   cross   height (m)   with attitude (>=2 markers): fixes  along cross height")
+    by_range = {}
+    for p in photos:
+        dets = detector.detect(p.image_rgb)
+        R_b2r = p.R_cam_to_world @ cam.R_cam_to_body.T
+        fix = estimate_pose(dets, cam, layout)
+        fix_att = estimate_pose(dets, cam, layout, attitude=R_b2r)
+        r = by_range.setdefault(round(p.range_m / 10) * 10 if False else _range_bin(p.range_m), [[], [], 0])
+        r[2] += 1
+        if fix is not None:
+            r[0].append(np.abs(fix.p_cam_runway_m - p.p_cam_world_m))
+        if fix_att is not None:
+            r[1].append(np.abs(fix_att.p_cam_runway_m - p.p_cam_world_m))
+    for k in sorted(by_range):
+        a, b, n = by_range[k]
+        ea = np.median(a, axis=0) if a else [float("nan")] * 3
+        eb = np.median(b, axis=0) if b else [float("nan")] * 3
+        print(f"  {k:7.0f}   {len(a):2d}/{n:<3d} {ea[0]:8.2f}          {ea[1]:6.2f}   {ea[2]:6.2f}"
+              f"        {len(b):2d}/{n:<3d} {eb[0]:7.2f} {eb[1]:6.2f} {eb[2]:6.2f}")
+
+
+def _range_bin(r):
+    return min(APPROACH_RANGES_M, key=lambda x: abs(x - r))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true", help="a third of the images")
+    a = ap.parse_args(argv)
+    rng = np.random.default_rng(a.seed)
+    scale = 1 / 3 if a.quick else 1.0
+    t0 = time.time()
+    photos = paper_set(rng, scale)
+    approach = approach_set(rng, 1)
+    print(f"synthesised {len(photos)} paper-geometry and {len(approach)} approach images in {time.time() - t0:.0f} s "
+          f"(tests/photo_synth.py, seed {a.seed})")
+    det = MarkerDetector()
+    for name, fn in (("paper pipeline", lambda im: detect_markers_paper(im, thresholds=det.thresholds)),
+                     ("blob pipeline", det.detect)):
+        print_result(f"{name}, paper geometry (~6 m)", run_set(photos, fn, COLORS), with_paper=True)
+        print_result(f"{name}, approach geometry (20-300 m)", run_set(approach, fn, COLORS), with_paper=False)
+        print(f"  median ms per 640x480 frame (paper-geometry images): {timing_640(photos, fn):.2f}")
+    pose_reference_table(np.random.default_rng(a.seed + 1))
+    pose_from_detector(approach, det)
+
+
+if __name__ == "__main__":
+    main()

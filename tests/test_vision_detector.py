@@ -1,0 +1,103 @@
+"""The colour-marker detector scored against the independent generator (tests/photo_synth.py)."""
+import numpy as np
+import pytest
+
+from tests.photo_synth import CONDITIONS, synth_photo
+from vision import DetectionHint, PredictedMarker, detect_markers
+from vision.detector import COLORS
+from vision.evaluate import run_set, score_image
+
+
+@pytest.fixture(scope="module")
+def paper_photos():
+    rng = np.random.default_rng(101)
+    return [synth_photo(rng, condition=c, occluded=o) for c in CONDITIONS for o in (False, True) for _ in range(2)]
+
+
+@pytest.fixture(scope="module")
+def scores(paper_photos):
+    return {pipe: run_set(paper_photos, lambda im, p=pipe: detect_markers(im, pipeline=p), COLORS)
+            for pipe in ("blob", "paper")}
+
+
+def test_blob_recall_per_colour_at_paper_geometry(scores):
+    # measured on this set: 80-95 % per colour for occlusion <= 60 % (see bench/bench_detector.py for 300 images)
+    res = scores["blob"]
+    for c in COLORS:
+        assert res.accuracy_pct(c, max_occlusion_60=True) >= 70.0, (c, res.accuracy_pct(c, max_occlusion_60=True))
+
+
+def test_blob_false_positives_bounded(scores):
+    res = scores["blob"]
+    assert res.n_false_positives / res.n_images <= 1.0
+
+
+def test_blob_beats_paper_pipeline(scores):
+    blob = np.mean([scores["blob"].accuracy_pct(c) for c in COLORS])
+    paper = np.mean([scores["paper"].accuracy_pct(c) for c in COLORS])
+    assert blob >= paper + 15.0, (blob, paper)
+    assert scores["blob"].n_false_positives < scores["paper"].n_false_positives
+
+
+def test_half_occluded_markers_found():
+    rng = np.random.default_rng(202)
+    found = total = 0
+    for _ in range(6):
+        p = synth_photo(rng, condition="normal", occluded=True, occlusion_fraction=0.5)
+        s = score_image(detect_markers(p.image_rgb), p.markers)
+        for t, f in zip(p.markers, s.found):
+            if t.scored and 1 - t.visible_fraction >= 0.4:
+                found += f
+                total += 1
+    assert total >= 6 and found / total >= 0.8, (found, total)
+
+
+def test_approach_ellipses_found_where_hough_fails():
+    rng = np.random.default_rng(303)
+    blob = paper = total = 0
+    for r in (40.0, 70.0, 100.0, 130.0):
+        p = synth_photo(rng, condition="normal", scene="approach", range_m=r)
+        sb = score_image(detect_markers(p.image_rgb), p.markers)
+        sp = score_image(detect_markers(p.image_rgb, pipeline="paper"), p.markers)
+        for t, fb, fp in zip(p.markers, sb.found, sp.found):
+            if t.scored:
+                total += 1
+                blob += fb
+                paper += fp
+                assert t.semi_minor_px < 0.5 * t.semi_major_px  # really flattened ellipses
+    # measured: 9 of 16 (blob) against 0 (paper pipeline)
+    assert blob >= 0.5 * total and blob > paper + 3, (blob, paper, total)
+
+
+@pytest.mark.parametrize("condition", ["normal", "glare", "lens_flare", "high_exposure", "light_gradient"])
+def test_distractors_are_not_markers(condition):
+    """Gray stains, white lines, shadows, glare and red flare ghosts without any marker: nothing detected."""
+    rng = np.random.default_rng(404)
+    n = 0
+    for scene in ("paper", "approach", "paper"):
+        p = synth_photo(rng, condition=condition, scene=scene, with_markers=False)
+        n += len(detect_markers(p.image_rgb))
+    assert n <= 1, n
+
+
+def test_hint_restricts_search_to_predicted_windows():
+    rng = np.random.default_rng(505)
+    p = synth_photo(rng, condition="normal")
+    keep = [t for t in p.markers if t.color in ("blue", "red")]
+    hint = DetectionHint(predicted=tuple(PredictedMarker(color=t.color, u_px=t.u_px, v_px=t.v_px,
+                                                         radius_px=t.semi_major_px) for t in keep))
+    dets = detect_markers(p.image_rgb, hint=hint)
+    s = score_image(dets, keep)
+    assert all(s.found)
+    for d in dets:  # nothing outside the searched windows
+        assert any(abs(d.u_px - q.u_px) <= hint.search_radius_factor * q.radius_px + hint.search_margin_px + 1
+                   and abs(d.v_px - q.v_px) <= hint.search_radius_factor * q.radius_px + hint.search_margin_px + 1
+                   for q in hint.predicted)
+    full = detect_markers(p.image_rgb)
+    assert len(dets) <= len(full)
+
+
+def test_any_size_and_bad_input():
+    assert detect_markers(np.full((37, 53, 3), 128, np.uint8)) == []
+    with pytest.raises(ValueError, match="RGB uint8"):
+        detect_markers(np.zeros((10, 10), np.float32))
