@@ -84,7 +84,7 @@ def pose_reference_table(rng, trials=300):
     """Monte Carlo: planar PnP, 4 markers on a 20 x 60 m rectangle, 3 deg glide path, 640x480, 0.5 px noise."""
     from dataclasses import replace
     sc = load_scenario(None, overrides=("runway.marker_spacing_m=60", "runway.marker_diameter_m=2",
-                                        "runway.marker_edge_inset_m=-1"))
+                                        "runway.marker_edge_inset_m=0", "runway.width_m=22"))
     layout = MarkerLayout.from_runway(sc.runway)
     # the rectangle: y = +-10 m, x = 10 and 70 m
     cam = replace(PinholeCamera.from_params(sc.camera), p_cam_body_m=(0.0, 0.0, 0.0))

@@ -379,7 +379,7 @@ def _flare(rng, cam, E: np.ndarray) -> np.ndarray:
         if rng.random() < 0.3:  # ring ghost
             prof = np.exp(-((d - rad) ** 2) / (2 * (0.15 * rad) ** 2))
         else:  # soft disc ghost
-            prof = 1.0 / (1.0 + np.exp((d - rad) / (0.12 * rad)))
+            prof = 1.0 / (1.0 + np.exp(np.minimum((d - rad) / (0.12 * rad), 50.0)))
         E = E + (amp * prof)[..., None] * col
     return E
 

@@ -104,7 +104,7 @@ class HoughParams:
     dp: float = 1.0                 # accumulator resolution = image resolution / dp
     min_dist_px: float = 20.0       # minimum distance between circle centres
     canny_high: float = 100.0       # upper Canny threshold (binary input: any value in (0, 255))
-    accumulator: float = 20.0       # accumulator threshold for centres
+    accumulator: float = 12.0       # accumulator threshold for centres (at 20 the bench recall fell to 2-10 %)
     min_radius_px: int = 3
     max_radius_px: int = 120
 
