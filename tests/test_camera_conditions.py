@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from camera_helpers import laplacian_energy, scenario_with
+from tests.camera_helpers import laplacian_energy, scenario_with
 from sim.camera.approach import approach_state, make_state
 from sim.camera.conditions import encode_linear, gain_lut, srgb_decode_lut
 from sim.camera.renderer import CameraRenderer

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from camera_helpers import blob_centroid, polygon_centroid, rim_points_runway, scenario_with
+from tests.camera_helpers import blob_centroid, polygon_centroid, rim_points_runway, scenario_with
 from sim.camera.approach import approach_state
 from sim.camera.renderer import CameraRenderer
 

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from camera_helpers import paint_share, scenario_with
+from tests.camera_helpers import paint_share, scenario_with
 from sim.camera.approach import approach_state, make_state, render_approach_frame, rotation_body_to_runway
 from sim.camera.renderer import CameraRenderer
 from sim.camera.scene import chord_offset_for_fraction, make_occluder, segment_fraction
