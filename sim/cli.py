@@ -4,6 +4,7 @@
                  [--mavlink udpout:HOST:PORT [--mavlink-remote]] [--realtime]
     autoland run SCENARIO --video      # also DIR/camera.mp4, the onboard camera view
     autoland render SCENARIO --distance-m D [--out FILE.png]
+    autoland check [SCENARIO ...] [--update]   # regression: envelopes and reference outcomes
     autoland describe            # every scenario key with unit, range and default
 
 Errors the user can fix (a bad scenario, an unusable output directory, a
@@ -42,6 +43,10 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--out", type=Path, default=Path("frame.png"), help="PNG file to write (default frame.png)")
     render.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario key (repeatable)")
+    check = sub.add_parser("check", help="run scenarios against their envelopes and reference outcomes")
+    check.add_argument("scenarios", nargs="*", type=Path,
+                       help="scenario files (default: every scenario under scenarios/)")
+    check.add_argument("--update", action="store_true", help="rewrite the reference outcomes on purpose")
     sub.add_parser("describe", help="list every scenario key with its unit, range and default")
     return parser
 
@@ -86,6 +91,19 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _cmd_check(args) -> int:
+    from sim.regression import check_scenario, format_table, scenario_files
+
+    paths = args.scenarios or scenario_files(Path("scenarios"))
+    if not paths:
+        raise ParamError("no scenario files given and none under scenarios/; pass SCENARIO files")
+    results = [check_scenario(p, update=args.update) for p in paths]
+    print(format_table(results))
+    failed = sum(not r.passed for r in results)
+    print(f"{len(results) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
 def _cmd_describe(_args) -> int:
     from sim.scenario import Scenario
 
@@ -101,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "render":
             return _cmd_render(args)
+        if args.command == "check":
+            return _cmd_check(args)
         return _cmd_describe(args)
     except (ParamError, AircraftError, OutputError, RenderError) as exc:
         print(f"autoland: error: {exc}", file=sys.stderr)

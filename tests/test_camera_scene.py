@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.camera_helpers import paint_share, scenario_with
+from sim.regression import scenario_files
 from sim.camera.approach import approach_state, make_state, render_approach_frame, rotation_body_to_runway
 from sim.camera.renderer import CameraRenderer
 from sim.camera.scene import chord_offset_for_fraction, make_occluder, segment_fraction
@@ -167,7 +168,7 @@ def test_camera_params_are_documented_and_valid():
 
 
 def test_camera_condition_scenarios_load_and_cover_every_condition():
-    files = sorted((REPO / "scenarios" / "conditions").glob("*.toml"))
+    files = scenario_files(REPO / "scenarios" / "conditions")  # envelopes and references are not scenarios
     seen = set()
     for f in files:
         sc = load_scenario(f)

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from sim.params import ParamError, check_defaults, describe
+from sim.regression import scenario_files
 from sim.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,9 +56,9 @@ def test_overrides_use_the_same_validation():
         load_scenario(None, overrides=("wind.speed_mps",))
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "scenarios").glob("*.toml")))
-def test_shipped_scenarios_load(name):
-    sc = load_scenario(ROOT / "scenarios" / name)
+@pytest.mark.parametrize("path", scenario_files(ROOT / "scenarios"), ids=lambda p: p.name)
+def test_shipped_scenarios_load(path):
+    sc = load_scenario(path)
     assert math.isfinite(sc.initial.distance_m)
 
 
