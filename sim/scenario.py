@@ -15,6 +15,7 @@ from typing import Any
 from guidance.params import GuidanceParams
 from sim.camera_params import CameraParams, ImagingParams
 from sim.params import ParamError, build, group, param, to_dict
+from sim.sensor_params import SensorParams
 from sim.telemetry_params import TelemetryParams
 
 AIRCRAFT_CHOICES = ("autoland_uav", "c172p")
@@ -100,6 +101,7 @@ class Scenario:
     camera: CameraParams = group(CameraParams)
     imaging: ImagingParams = group(ImagingParams)
     navigation: NavigationParams = group(NavigationParams)
+    sensors: SensorParams = group(SensorParams)
     guidance: GuidanceParams = group(GuidanceParams)
     sim: SimParams = group(SimParams)
     telemetry: TelemetryParams = group(TelemetryParams)
