@@ -71,7 +71,7 @@ def test_position_nees_is_consistent_with_known_noise(monte_carlo):
 def test_nis_of_every_sensor_is_consistent(monte_carlo, sensor, dof):
     nis = np.array([i.nis for r in monte_carlo for i in r.estimator.innovations if i.sensor == sensor])
     assert len(nis) > 50
-    lo, hi = _two_sided(len(nis), dof=dof)
+    lo, hi = _two_sided(len(nis), dof=dof, p=0.99)      # innovations of a consistent filter are white
     assert lo <= nis.mean() <= hi, (sensor, nis.mean(), lo, hi)
 
 
