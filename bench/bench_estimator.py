@@ -25,7 +25,7 @@ from nav_helpers import glide_truth, matched_params, run_filter  # noqa: E402
 from test_estimator_jsbsim import _at_height, _fly  # noqa: E402
 
 
-def band(n: int, dof: int, p: float = 0.95) -> str:
+def band(n: int, *, dof: int, p: float = 0.95) -> str:
     lo, hi = chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * n) / n
     return f"[{lo:.2f}, {hi:.2f}]"
 
@@ -42,11 +42,11 @@ def main(n_seeds: int) -> None:
     wall = time.perf_counter() - t0
     nees = np.concatenate([r.nees[::60] for r in runs])
     print(f"synthetic glide, {n_seeds} runs x 22 s ({wall / ticks * 1e6:.0f} us per tick incl. sensors)")
-    print(f"  position NEES, 1 Hz samples: mean {nees.mean():.2f} (95% band {band(len(nees), 3)}, n={len(nees)}); "
+    print(f"  position NEES, 1 Hz samples: mean {nees.mean():.2f} (95% band {band(len(nees), dof=3)}, n={len(nees)}); "
           f"per-tick below chi2(3) 95%: {np.mean(np.concatenate([r.nees for r in runs]) < chi2.ppf(0.95, 3)):.3f}")
     for sensor, dof in (("vision", 3), ("gps", 3), ("baro", 1), ("airspeed", 1)):
         nis = np.array([i.nis for r in runs for i in r.estimator.innovations if i.sensor == sensor])
-        print(f"  NIS {sensor:8s}: mean {nis.mean():.3f} (dof {dof}, 95% band {band(len(nis), dof)}, n={len(nis)})")
+        print(f"  NIS {sensor:8s}: mean {nis.mean():.3f} (dof {dof}, 95% band {band(len(nis), dof=dof)}, n={len(nis)})")
     for mode in ("gps", "gps_denied"):
         override = None if mode == "gps" else (lambda s: replace(s, gps=replace(s.gps, denied=True)))
         t0 = time.perf_counter()
@@ -63,7 +63,7 @@ def main(n_seeds: int) -> None:
             nees = nees[int(round(min(i.t_s for i in est.innovations if i.sensor == "vision") * 60)):]
         d = nees[::60]
         vis = np.array([i.nis for i in est.innovations if i.sensor == "vision"])
-        print(f"  NEES 1 Hz mean {d.mean():.2f} (99% band {band(len(d), 3, 0.99)}); per tick below 95%: "
+        print(f"  NEES 1 Hz mean {d.mean():.2f} (99% band {band(len(d), dof=3, p=0.99)}); per tick below 95%: "
               f"{np.mean(nees < chi2.ppf(0.95, 3)):.3f}; vision NIS mean {vis.mean():.2f} (n={len(vis)}); "
               f"rejections {[(r.sensor, r.reason) for r in est.rejections]}")
 

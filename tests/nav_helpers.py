@@ -9,7 +9,7 @@ IMU reads is ``f_k = R_k^T (a_k - g e_z)``.  A straight 6 degree glide at
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -125,4 +125,4 @@ def matched_params(*, gravity_mps2: float = 9.80665) -> tuple[SensorParams, Esti
                                            gravity_mps2=gravity_mps2)
 
 
-__all__ = ["glide_truth", "run_filter", "matched_params", "make_state", "Run", "replace", "CLOCK", "CONTROL_HZ"]
+__all__ = ["glide_truth", "run_filter", "matched_params", "make_state", "Run", "CLOCK", "CONTROL_HZ"]

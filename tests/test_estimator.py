@@ -10,7 +10,6 @@ from guidance.estimator import EstimatorError, MarkerNavEstimator
 from guidance.estimator_params import EstimatorParams
 from nav_helpers import CONTROL_HZ, glide_truth, matched_params, run_filter
 from sim.params import check_defaults, describe
-from sim.sensor_params import SensorParams
 from sim.sensors import PositionPrior, SyntheticVisionFix
 
 SENSORS, PARAMS = matched_params()
@@ -23,7 +22,7 @@ def _denied(sensors=SENSORS, error_m=30.0):
                                         denied_initial_sigma_m=30.0))
 
 
-def _two_sided(n_samples, dof=3, p=0.95):
+def _two_sided(n_samples, *, dof=3, p=0.95):
     """Two-sided bound on the mean of n_samples independent chi2(dof) values."""
     lo, hi = chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * n_samples)
     return lo / n_samples, hi / n_samples

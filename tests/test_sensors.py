@@ -85,7 +85,7 @@ def test_turn_on_biases_and_attitude_errors_match_their_parameters():
     assert np.std([i.attitude_bias_rad for i in imus], axis=0) == pytest.approx(
         [a.roll_pitch_bias_sigma_rad, a.roll_pitch_bias_sigma_rad, a.yaw_bias_sigma_rad], rel=0.06)
     # Attitude white noise around one unit's constant bias.
-    imu, state = imus[0], _state()
+    imu = imus[0]
     errs = []
     for st in _states(5000):
         s = imu.measure(st)
@@ -93,7 +93,6 @@ def test_turn_on_biases_and_attitude_errors_match_their_parameters():
     assert np.mean(errs, axis=0) == pytest.approx(imu.attitude_bias_rad, abs=3e-4)
     assert np.std(errs, axis=0) == pytest.approx([a.roll_pitch_noise_rad, a.roll_pitch_noise_rad, a.yaw_noise_rad],
                                                  rel=0.05)
-    assert state.roll_rad == pytest.approx(0.0)
 
 
 def test_baro_noise_offset_drift_and_airspeed_noise():
