@@ -21,7 +21,7 @@ from scipy.stats import chi2
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from nav_helpers import glide_truth, matched_params, run_filter  # noqa: E402
+from tests.nav_helpers import glide_truth, matched_params, run_filter  # noqa: E402
 from test_estimator_jsbsim import _at_height, _fly  # noqa: E402
 
 

@@ -8,7 +8,7 @@ from scipy.stats import chi2
 
 from guidance.estimator import EstimatorError, MarkerNavEstimator
 from guidance.estimator_params import EstimatorParams
-from nav_helpers import CONTROL_HZ, glide_truth, matched_params, run_filter
+from tests.nav_helpers import CONTROL_HZ, glide_truth, matched_params, run_filter
 from sim.params import check_defaults, describe
 from sim.sensors import PositionPrior, SyntheticVisionFix
 

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nav_helpers import CLOCK, CONTROL_HZ, make_state
+from tests.nav_helpers import CLOCK, CONTROL_HZ, make_state
 from sim.params import ParamError, build, check_defaults, describe
 from sim.scenario import load_scenario
 from sim.sensor_params import GpsParams, ImuParams, SensorParams, VisionParams
