@@ -125,10 +125,18 @@ class AutolandGuidance:
         p = self.params
         return max(0.0, (p.aim_point_m - x_m) * math.tan(math.radians(p.glide_slope_deg)))
 
-    def command_go_around(self, *, t_s: float, nav: NavEstimate, reason: str) -> None:
-        if self.phase in (Phase.APPROACH, Phase.FLARE):
-            self._go_around_start_h_m = nav.alt_agl_m
-            self._enter(to=Phase.GO_AROUND, t_s=t_s, condition=COND_NAV_UNHEALTHY, detail=reason)
+    def _nav_problem(self, nav: NavEstimate) -> str:
+        """Why the vision estimate cannot be landed on ('' when it can)."""
+        p = self.params
+        if not math.isfinite(nav.t_last_fix_s):
+            return "markers not acquired"
+        age = nav.t_s - nav.t_last_fix_s
+        if age > p.nav_max_fix_age_s:
+            return f"markers lost for {age:.1f} s"
+        sigma = math.sqrt(max(nav.cov_p_runway_m2[0, 0], nav.cov_p_runway_m2[1, 1]))
+        if sigma > p.nav_max_sigma_m:
+            return f"estimate 1-sigma {sigma:.1f} m"
+        return ""
 
     # ------------------------------------------------------------------------------------------------
     def update(self, nav: NavEstimate) -> ControlCommand:
@@ -149,6 +157,10 @@ class AutolandGuidance:
 
         # --- phase transitions ---------------------------------------------------------------------
         h_err = self._path_height_m(x) - h_wheel
+        nav_problem = self._nav_problem(nav) if nav.source == "vision" else ""
+        if self.phase is Phase.APPROACH and nav.alt_agl_m < p.decision_height_m and nav_problem:
+            self._go_around_start_h_m = nav.alt_agl_m
+            self._enter(to=Phase.GO_AROUND, t_s=t, condition=COND_NAV_UNHEALTHY, detail=nav_problem)
         if self.phase is Phase.APPROACH:
             if nav.alt_agl_m < p.decision_height_m and (abs(h_err) > p.max_height_error_m
                                                         or abs(y) > p.max_lateral_error_m):

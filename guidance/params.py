@@ -87,5 +87,11 @@ class GuidanceParams:
                                        doc="largest centreline error tolerated below the decision height")
     max_float_m: float = param(45.0, unit="m", lo=1.0, hi=3000.0,
                                doc="a flare still airborne this far beyond the aim point is abandoned for a go-around")
+    nav_max_fix_age_s: float = param(1.0, unit="s", lo=0.05, hi=60.0,
+                                     doc="vision navigation: below the decision height, a go-around if no fix was "
+                                         "accepted for this long (markers lost)")
+    nav_max_sigma_m: float = param(2.0, unit="m", lo=0.01, hi=100.0,
+                                   doc="vision navigation: below the decision height, a go-around if the estimate's "
+                                       "horizontal 1-sigma exceeds this")
     go_around_climb_m: float = param(30.0, unit="m", lo=5.0, hi=500.0,
                                      doc="height gained in the go-around before the run ends as go_around")

@@ -21,11 +21,18 @@ import numpy as np
 from aircraft.adapter import JSBSimAircraft
 from guidance.autoland import AutolandGuidance, Phase
 from guidance.navigation import TruthNavigation
+from guidance.vision_navigation import VisionNavigation
 from sim.clock import Clock
+from sim.frames import R_body_to_level
+from sim.navstats import NavigationStats
 from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
 from sim.params import ParamError
 from sim.scenario import Scenario, scenario_dict
+from sim.sensors import SensorSuite
 from sim.steplog import StepLog
+from vision.block import VisionBlock
+from vision.camera_model import PinholeCamera
+from vision.layout import MarkerLayout
 from sim.telemetry import TelemetryOptions, TelemetryWriter
 
 
@@ -104,7 +111,7 @@ class Simulation:
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
         # Independent streams for the blocks that draw random numbers, all from the run's one seed.
-        rng_aircraft, rng_camera = self.rng.spawn(2)
+        rng_aircraft, rng_camera, rng_sensors = self.rng.spawn(3)
         self.clock = Clock(base_rate_hz=scenario.sim.rate_hz)
         self.control_period = self.clock.period_ticks(rate_hz=scenario.sim.control_rate_hz,
                                                       name="sim.control_rate_hz")
@@ -116,10 +123,22 @@ class Simulation:
                                            rng=rng_aircraft)
         gear = self.aircraft.gear_positions_body_m
         mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
-        if scenario.navigation.source != "truth":
-            raise ParamError("navigation.source: 'vision' needs the camera and vision blocks, which are not "
-                             "built yet; use 'truth'")
-        self.navigation = TruthNavigation()
+        self.vision_nav = scenario.navigation.source == "vision"
+        if self.vision_nav:
+            self.sensors = SensorSuite(params=scenario.sensors, clock=self.clock,
+                                       control_rate_hz=scenario.sim.control_rate_hz, rng=rng_sensors)
+            self.navigation = VisionNavigation(sensors=scenario.sensors)
+            att = scenario.sensors.attitude
+            self.vision = VisionBlock(camera=PinholeCamera.from_params(scenario.camera),
+                                      layout=MarkerLayout.from_runway(scenario.runway),
+                                      attitude_sigma_rad=np.hypot([att.roll_pitch_noise_rad, att.roll_pitch_noise_rad,
+                                                                   att.yaw_noise_rad],
+                                                                  [att.roll_pitch_bias_sigma_rad,
+                                                                   att.roll_pitch_bias_sigma_rad,
+                                                                   att.yaw_bias_sigma_rad]))
+        else:
+            self.sensors, self.vision = None, None
+            self.navigation = TruthNavigation()
         self.guidance = AutolandGuidance(params=g, dt_s=self.control_period / self.clock.base_rate_hz,
                                          main_gear_body_m=mains)
         state0 = self.aircraft.state(tick=0, t_s=0.0)
@@ -129,7 +148,7 @@ class Simulation:
         self.monitor = LandingMonitor(limits=self.limits, wheel_half_track_m=float(np.max(np.abs(mains[:, 1]))))
         self.log = StepLog(out_dir / "steps")
         self.camera, self.camera_period, self.video = None, 0, None
-        if scenario.camera.enabled or video:
+        if scenario.camera.enabled or video or self.vision_nav:
             self.camera_period = self.clock.period_ticks(rate_hz=scenario.camera.rate_hz, name="camera.rate_hz")
             if self.camera_period % self.control_period:
                 raise ParamError(f"camera.rate_hz: {scenario.camera.rate_hz} Hz is not a divisor of the "
@@ -140,8 +159,11 @@ class Simulation:
                 from sim.camera.video import VideoWriter, draw_time
                 self.video = VideoWriter(out_dir / "camera.mp4", fps=scenario.camera.rate_hz,
                                          width_px=scenario.camera.width, height_px=scenario.camera.height,
-                                         overlay=draw_time)
+                                         overlay=self._draw_overlay)
         self.frames_rendered = 0
+        self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
+        self._vision_result = None   # the latest frame's VisionResult
+        self._nav = None             # the latest NavEstimate
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
                                                  options=telemetry)
 
@@ -156,15 +178,23 @@ class Simulation:
             while tick <= max_tick:
                 t_s = clock.time_s(tick)
                 state = aircraft.state(tick=tick, t_s=t_s)
+                frame = None
                 if self.camera is not None and tick % self.camera_period == 0:
                     frame = self.camera.render(state)
                     self.frames_rendered += 1
-                    if self.video is not None:
-                        self.video.write(frame)
-                nav = nav_block.update(state)
+                if self.vision_nav:
+                    nav = self._vision_navigation(state=state, frame=frame, tick=tick)
+                else:
+                    nav = nav_block.update(state)
+                if frame is not None and self.video is not None:
+                    self._nav = nav
+                    self.video.write(frame)
+                self._nav = nav
                 cmd = guidance.update(nav)
                 aircraft.apply(cmd)
                 self.monitor.observe(state)
+                self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=self._vision_result if frame else None,
+                                       acquired=getattr(nav_block, "acquired", True))
                 self.log.append(self._row(state=state, nav=nav, cmd=cmd))
                 self.telemetry.on_transitions(guidance.transitions)
                 self.telemetry.on_control_tick(state=state, nav=nav, cmd=cmd, phase=guidance.phase)
@@ -191,6 +221,42 @@ class Simulation:
                                 stop=stop)
         _write_json_atomic(self.out_dir / "outcome.json", summary)
         return RunResult(outcome=outcome, out_dir=self.out_dir, summary=summary)
+
+    def _vision_navigation(self, *, state, frame, tick: int):
+        """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth."""
+        readings = self.sensors.measure(state)
+        if tick == 0:
+            self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
+        if readings.imu is not None:
+            self._imu = readings.imu
+        fix = None
+        if frame is not None:
+            imu = self._imu
+            self._vision_result = self.vision.process(frame, euler_rad=(imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad),
+                                                      nav=self._nav)
+            fix = self._vision_result.fix
+        return self.navigation.update(readings=readings, fix=fix)
+
+    def _draw_overlay(self, image_bgr, frame) -> None:
+        """Detections (circles in their colour) and the estimate's threshold position (a cross) on the video."""
+        import cv2
+
+        draw_colors = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
+        r = self._vision_result
+        if r is not None and r.t_s == frame.t_s:
+            for d in r.detections:
+                cv2.circle(image_bgr, (int(round(d.u_px)), int(round(d.v_px))), max(3, int(round(d.radius_px * 1.5))),
+                           draw_colors.get(d.color, (255, 255, 255)), 1)
+        nav = self._nav
+        if nav is not None and self.vision is not None:
+            R_c2r, p_cam = self.vision.camera.pose_in_runway(
+                R_body_to_runway=R_body_to_level(roll_rad=nav.roll_rad, pitch_rad=nav.pitch_rad,
+                                                 yaw_rad=nav.yaw_runway_rad), p_body_runway_m=nav.p_runway_m)
+            uv, front = self.vision.camera.project(np.zeros((1, 3)), R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+            if front[0] and np.all(np.isfinite(uv)):
+                cv2.drawMarker(image_bgr, (int(uv[0, 0]), int(uv[0, 1])), (255, 255, 255), cv2.MARKER_CROSS, 14, 1)
+        cv2.putText(image_bgr, f"t {frame.t_s:6.2f} s  {self.guidance.phase.value}  nav {nav.source if nav else '-'}",
+                    (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
 
     def _row(self, *, state, nav, cmd) -> dict:
         last = self.guidance.last
@@ -223,7 +289,9 @@ class Simulation:
             "elevator_pos_rad": state.elevator_pos_rad, "aileron_pos_rad": state.aileron_pos_rad,
             "rudder_pos_rad": state.rudder_pos_rad, "flap_pos_deg": state.flap_pos_deg,
             "throttle_pos_norm": state.throttle_norm,
-            "detections": -1,  # no camera in the loop yet: -1 = not applicable (0 would mean a frame without markers)
+            # detections on this tick's frame; -1 on ticks without a frame (0 is a frame without markers)
+            "detections": self.nav_stats.last_detections,
+            "fix": self.nav_stats.last_fix,
         }
 
     def _summary(self, *, outcome: Outcome, state, wall_s: float, stop: StopFlag) -> dict:
@@ -241,6 +309,8 @@ class Simulation:
             "phases": [{"t_s": _round(tr.t_s), "from": tr.from_phase.value, "to": tr.to_phase.value,
                         "condition": tr.condition, "detail": tr.detail} for tr in self.guidance.transitions],
             "aborted_by": stop.signal_name,
+            "navigation": self.nav_stats.summary(source=self.scenario.navigation.source,
+                                                 navigation=self.navigation),
             "camera": {"frames": self.frames_rendered,
                        "video": "camera.mp4" if self.video is not None else None},
             "structure_contact": list(self.monitor.structure_contact_parts),

@@ -157,6 +157,7 @@ class NavEstimate:
     weight_on_wheels: bool          # any gear on the ground (from the gear switches)
     cov_p_runway_m2: Mat3 = field(default_factory=lambda: frozen_array(np.zeros((3, 3)), (3, 3)))
     source: str = "truth"           # "truth" or "vision"
+    t_last_fix_s: float = float("nan")  # capture time of the last vision fix the estimate accepted, s (nan: none yet)
 
     @property
     def sink_rate_mps(self) -> float:

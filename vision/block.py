@@ -1,0 +1,102 @@
+"""The vision block of the closed loop: one camera frame in, detections and a position fix out.
+
+Per frame: predict where the markers should appear from the navigation estimate
+and the measured attitude (a ``DetectionHint``, used only while the estimate is
+tight enough for the prediction to mean something), detect the markers, and
+compute the fix with ``estimate_pose`` using the measured attitude.  A frame
+with no usable detection gives no fix: a missing update, never made-up data.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sim.frames import R_body_to_level
+from sim.messages import CameraFrame, MarkerDetection, NavEstimate, PoseFix, frozen_array
+from vision.camera_model import PinholeCamera
+from vision.detector import DetectionHint, PredictedMarker, detect_markers
+from vision.layout import MarkerLayout
+from vision.pose import estimate_pose
+
+
+@dataclass(frozen=True)
+class VisionBlockParams:
+    """When the detector is given a hint, and how the attitude's uncertainty enters the fix."""
+
+    hint_max_sigma_m: float = 3.0    # largest horizontal 1-sigma of the estimate for which markers are predicted, m
+    hint_margin_px: float = 12.0     # search window margin around a predicted marker, px
+    attitude_step_rad: float = 1e-3  # central-difference step of the fix's attitude Jacobian, rad
+
+
+@dataclass(frozen=True)
+class VisionResult:
+    t_s: float
+    detections: tuple[MarkerDetection, ...]
+    fix: PoseFix | None
+    used_hint: bool
+
+
+class VisionBlock:
+    def __init__(self, *, camera: PinholeCamera, layout: MarkerLayout, attitude_sigma_rad: np.ndarray,
+                 params: VisionBlockParams = VisionBlockParams()):
+        """``attitude_sigma_rad``: 1-sigma of the measured (roll, pitch, yaw), noise and bias together."""
+        self.camera, self.layout, self.params = camera, layout, params
+        self.attitude_var_rad2 = np.asarray(attitude_sigma_rad, dtype=float) ** 2
+
+    def _with_attitude_uncertainty(self, *, fix: PoseFix, detections, euler_rad: np.ndarray) -> PoseFix:
+        """Ground-ray fixes hang on the attitude: add J diag(sigma_att^2) J^T, J = d p / d (roll, pitch, yaw).
+
+        The pixel-noise covariance of ``estimate_pose`` alone would make a 1 deg heading bias at
+        300 m (5 m across the runway) look like a 0.3 m-accurate fix.
+        """
+        J = np.zeros((3, 3))
+        h = self.params.attitude_step_rad
+        for k in range(3):
+            p_pm = []
+            for sign in (1.0, -1.0):
+                e = euler_rad.copy()
+                e[k] += sign * h
+                R = R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2])
+                f = estimate_pose(detections, self.camera, self.layout, attitude=R)
+                if f is None or f.method != fix.method:
+                    return fix
+                p_pm.append(np.asarray(f.p_body_runway_m))
+            J[:, k] = (p_pm[0] - p_pm[1]) / (2.0 * h)
+        cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
+        return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)))
+
+    def _hint(self, *, nav: NavEstimate, R_body_to_runway: np.ndarray) -> DetectionHint | None:
+        sigma_h = math.sqrt(max(nav.cov_p_runway_m2[0, 0], nav.cov_p_runway_m2[1, 1]))
+        if not math.isfinite(nav.t_last_fix_s) or sigma_h > self.params.hint_max_sigma_m:
+            return None
+        R_c2r, p_cam = self.camera.pose_in_runway(R_body_to_runway=R_body_to_runway, p_body_runway_m=nav.p_runway_m)
+        pts = self.layout.positions_runway_m
+        uv, front = self.camera.project(pts, R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+        ok = front & self.camera.in_image(uv)
+        if not ok.any():
+            return None
+        depth = (pts - p_cam) @ R_c2r[:, 2]
+        predicted = tuple(
+            PredictedMarker(color=m.color, u_px=float(uv[i, 0]), v_px=float(uv[i, 1]),
+                            radius_px=float(self.camera.fx_px * m.diameter_m / 2.0 / depth[i]))
+            for i, m in enumerate(self.layout.markers) if ok[i])
+        # Widen the windows by the estimate's own position uncertainty seen at the nearest marker.
+        margin = self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[ok].min())
+        return DetectionHint(predicted=predicted, search_margin_px=margin)
+
+    def process(self, frame: CameraFrame, *, euler_rad: np.ndarray, nav: NavEstimate | None) -> VisionResult:
+        """Detections and fix of one frame; ``euler_rad`` is the measured (roll, pitch, yaw vs the runway), never
+        the truth."""
+        euler_rad = np.asarray(euler_rad, dtype=float)
+        R_body_to_runway = R_body_to_level(roll_rad=euler_rad[0], pitch_rad=euler_rad[1], yaw_rad=euler_rad[2])
+        hint = None if nav is None else self._hint(nav=nav, R_body_to_runway=R_body_to_runway)
+        detections = detect_markers(frame.image_rgb, hint=hint, t_s=frame.t_s)
+        if hint is not None and not detections:
+            detections = detect_markers(frame.image_rgb, t_s=frame.t_s)  # lost the track: search the whole frame
+            hint = None
+        fix = estimate_pose(detections, self.camera, self.layout, attitude=R_body_to_runway)
+        if fix is not None and fix.method == "ground_rays":
+            fix = self._with_attitude_uncertainty(fix=fix, detections=detections, euler_rad=euler_rad)
+        return VisionResult(t_s=frame.t_s, detections=tuple(detections), fix=fix, used_hint=hint is not None)
