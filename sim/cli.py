@@ -5,6 +5,8 @@
     autoland run SCENARIO --video      # also DIR/camera.mp4, the onboard camera view
     autoland render SCENARIO --distance-m D [--out FILE.png]
     autoland describe            # every scenario key with unit, range and default
+    autoland sweep SCENARIO --runs N [--vary KEY=DIST ...]   # see sim/sweep/cli.py
+    autoland tune SCENARIO --param KEY=LO:HI ... --trials T  # see sim/sweep/cli.py
 
 Errors the user can fix (a bad scenario, an unusable output directory, a
 model that cannot load) are printed as one line on stderr with exit status 2.
@@ -43,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario key (repeatable)")
     sub.add_parser("describe", help="list every scenario key with its unit, range and default")
+    from sim.sweep.cli import add_commands as add_sweep_commands
+    add_sweep_commands(sub)
     return parser
 
 
@@ -96,6 +100,9 @@ def _cmd_describe(_args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "handler", None) is not None:  # sweep, tune: sim/sweep/cli.py
+        from sim.sweep.cli import handle
+        return handle(args)
     try:
         if args.command == "run":
             return _cmd_run(args)
