@@ -28,7 +28,7 @@ SCENARIO_SEED_HI = 2**63 - 1   # exclusive upper bound of a drawn scenario seed 
 NORMAL_MAX_REDRAWS = 1000      # a normal draw outside the key's range is drawn again, at most this many times
 
 
-def _key_field(key: str):
+def _key_field(key: str, *, flag: str = "--vary"):
     """(type, metadata) of a dotted scenario key, or a ParamError naming the allowed keys."""
     cls, meta, tp = Scenario, None, None
     parts = key.split(".")
@@ -37,16 +37,16 @@ def _key_field(key: str):
         known = {f.name: f for f in fields(cls)}
         if part not in known:
             where = ".".join(parts[:n]) or "the scenario"
-            raise ParamError(f"--vary {key}: unknown key; allowed keys in {where} are {', '.join(sorted(known))} "
+            raise ParamError(f"{flag} {key}: unknown key; allowed keys in {where} are {', '.join(sorted(known))} "
                              f"(autoland describe lists them all)")
         tp, meta = hints[part], known[part].metadata
         if is_dataclass(tp):
             if n == len(parts) - 1:
-                raise ParamError(f"--vary {key}: is a table, not a value; vary one of its keys, e.g. {key}."
+                raise ParamError(f"{flag} {key}: is a table, not a value; vary one of its keys, e.g. {key}."
                                  f"{fields(tp)[0].name}")
             cls = tp
         elif n != len(parts) - 1:
-            raise ParamError(f"--vary {key}: {part!r} is a value, not a table")
+            raise ParamError(f"{flag} {key}: {part!r} is a value, not a table")
     return tp, meta
 
 

@@ -80,7 +80,7 @@ def parse_param(text: str, *, scenario: str | None, overrides: tuple[str, ...]) 
     if "=" not in text:
         raise ParamError(f"--param {text!r}: expected KEY=LO:HI, e.g. guidance.height_kp_mps_per_m=0.05:1.5")
     key, rng = (s.strip() for s in text.split("=", 1))
-    tp, _meta = _key_field(key)
+    tp, _meta = _key_field(key, flag="--param")
     parts = rng.split(":")
     log = len(parts) == 3 and parts[2] == "log"
     if len(parts) not in (2, 3) or (len(parts) == 3 and not log):
