@@ -6,6 +6,8 @@
     autoland render SCENARIO --distance-m D [--out FILE.png]
     autoland check [SCENARIO ...] [--update]   # regression: envelopes and reference outcomes
     autoland describe            # every scenario key with unit, range and default
+    autoland sweep SCENARIO --runs N [--vary KEY=DIST ...]   # see sim/sweep/cli.py
+    autoland tune SCENARIO --param KEY=LO:HI ... --trials T  # see sim/sweep/cli.py
 
 Errors the user can fix (a bad scenario, an unusable output directory, a
 model that cannot load) are printed as one line on stderr with exit status 2.
@@ -48,6 +50,8 @@ def _parser() -> argparse.ArgumentParser:
                        help="scenario files (default: every scenario under scenarios/)")
     check.add_argument("--update", action="store_true", help="rewrite the reference outcomes on purpose")
     sub.add_parser("describe", help="list every scenario key with its unit, range and default")
+    from sim.sweep.cli import add_commands as add_sweep_commands
+    add_sweep_commands(sub)
     return parser
 
 
@@ -114,6 +118,9 @@ def _cmd_describe(_args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "handler", None) is not None:  # sweep, tune: sim/sweep/cli.py
+        from sim.sweep.cli import handle
+        return handle(args)
     try:
         if args.command == "run":
             return _cmd_run(args)
