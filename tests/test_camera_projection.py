@@ -19,9 +19,9 @@ POSES = [  # (distance before the threshold m, roll deg, extra pitch deg, latera
 ]
 
 
-@pytest.fixture(scope="module")
-def rig():
-    scenario = scenario_with()
+@pytest.fixture(scope="module", params=[1, 4], ids=["1spp", "msaa4"])
+def rig(request):
+    scenario = scenario_with(f"camera.antialiasing_samples={request.param}")
     renderer = CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(3))
     yield scenario, renderer
     renderer.close()
@@ -32,7 +32,8 @@ def test_camera_marker_blobs_sit_on_projected_centres(rig, distance_m, roll_deg,
     """Rendered blob centroid vs (a) the exact centroid of the projected disc and (b) the projected centre.
 
     (a) checks the renderer's camera against PinholeCamera (intrinsics, pose, the
-    one OpenGL conversion) to 0.5 px.  (b) is the detector's view: the
+    one OpenGL conversion) to 0.5 px with 4x MSAA, and to the issue's 1 px with one
+    sample per pixel (aliasing moves a few-pixel blob's centroid by up to 0.7 px).  (b) is the detector's view: the
     projection of a circle's centre is not the centroid of the projected
     ellipse (perspective); the offset reaches about 1.0 px for the near
     markers at 20 m and is below 0.35 px from 30 m on.  Where that offset is
@@ -57,7 +58,8 @@ def test_camera_marker_blobs_sit_on_projected_centres(rig, distance_m, roll_deg,
         got, weight = blob_centroid(frame.image_rgb, background, rim_uv=rim_uv,
                                     paint_rgb=scenario.imaging.scene.marker_rgb(marker.color))
         assert weight > 5.0, f"{marker.color} marker not visible at {distance_m} m"
-        assert np.linalg.norm(got - exact) < 0.5, (marker.color, got, exact)
+        tol_px = 0.5 if renderer.params.antialiasing_samples == 4 else 1.0
+        assert np.linalg.norm(got - exact) < tol_px, (marker.color, got, exact)
         if np.linalg.norm(exact - centre_uv) < 0.5:
             assert np.linalg.norm(got - centre_uv) < 1.0, (marker.color, got, centre_uv)
         checked += 1

@@ -25,13 +25,17 @@ from vision.camera_model import PinholeCamera, gl_pose_from_cv
 
 
 def _read_color_only(self, scene, flags):
-    """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth."""
+    """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth.
+
+    With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve.
+    """
     from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGB,
                            GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
     width, height = self._main_fb_dims[0], self._main_fb_dims[1]
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-    glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+    if self._main_fb_ms != self._main_fb:
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
+        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
+        glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
     glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
     buf = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
     color = np.frombuffer(buf, dtype=np.uint8).reshape((height, width, 3))
@@ -45,6 +49,17 @@ def _install_color_only_readback(offscreen) -> bool:
         return False
     inner._read_main_framebuffer = types.MethodType(_read_color_only, inner)
     return True
+
+
+def _disable_multisampling(offscreen) -> None:
+    """Draw straight into pyrender's single-sample framebuffer (pyrender 0.1.45 hard-codes 4x MSAA).
+
+    On Mesa's software rasteriser 4x MSAA roughly doubles the cost of a frame.  The framebuffers exist
+    only after a first render, so the caller renders once before calling this; pyrender's own delete()
+    frees both names, which are then the same one (deleting a name twice is harmless in OpenGL).
+    """
+    inner = offscreen._renderer
+    inner._main_fb_ms = inner._main_fb
 
 
 def _delete_offscreen(offscreen) -> None:
@@ -126,6 +141,9 @@ class CameraRenderer:
         self._cam_node = self._scene.add(cam, pose=np.eye(4))
         self._renderer = make_offscreen_renderer(width_px=camera.width, height_px=camera.height)
         self.color_only_readback = _install_color_only_readback(self._renderer)
+        if camera.antialiasing_samples == 1 and self.color_only_readback:
+            self._renderer.render(self._scene, flags=self._flags)   # creates the framebuffers
+            _disable_multisampling(self._renderer)
 
     @classmethod
     def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":
