@@ -144,19 +144,45 @@ def apply_override(data: dict, assignment: str) -> None:
     node[parts[-1]] = _parse_value(text.strip())
 
 
+BASE_KEY = "base"   # a scenario file may name another scenario file (relative to itself) that it amends
+
+
+def _merge(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``: tables merge key by key, anything else is replaced."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _read_scenario_file(path: Path, *, chain: tuple[Path, ...] = ()) -> dict:
+    if not path.is_file():
+        where = f" (named as base by {chain[-1]})" if chain else ""
+        raise ParamError(f"scenario file {str(path)!r} not found{where}; pass a TOML file such as "
+                         f"scenarios/nominal.toml")
+    if path.resolve() in chain:
+        raise ParamError(f"{path}: base files form a loop ({' -> '.join(str(p) for p in chain)}); remove one base")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
+    except UnicodeDecodeError:
+        raise ParamError(f"{path}: not a UTF-8 text file; pass a TOML scenario file") from None
+    base = data.pop(BASE_KEY, None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ParamError(f"{path}: {BASE_KEY}: expected the path of a scenario file, found {base!r}")
+    return _merge(_read_scenario_file(path.parent / base, chain=chain + (path.resolve(),)), data)
+
+
 def load_scenario(path: str | Path | None, *, overrides: tuple[str, ...] = (), seed: int | None = None) -> Scenario:
-    """Load and validate a scenario file (None: all defaults), then apply overrides and seed."""
-    data: dict = {}
-    if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise ParamError(f"scenario file {str(path)!r} not found; pass a TOML file such as scenarios/nominal.toml")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ParamError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
-        except UnicodeDecodeError:
-            raise ParamError(f"{path}: not a UTF-8 text file; pass a TOML scenario file") from None
+    """Load and validate a scenario file (None: all defaults), then apply overrides and seed.
+
+    A file may start with ``base = "other.toml"``: the other file is read first (relative to this
+    one) and this file's keys amend it.
+    """
+    data: dict = {} if path is None else _read_scenario_file(Path(path))
     for assignment in overrides:
         apply_override(data, assignment)
     if seed is not None:

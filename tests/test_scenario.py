@@ -72,3 +72,17 @@ def test_cli_bad_scenario_is_one_line_exit_2_and_writes_nothing(tmp_path):
     assert proc.stderr.count("\n") == 1 and "initial.altitude_m" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_base_file_is_amended_and_loops_are_refused(tmp_path):
+    (tmp_path / "a.toml").write_text("seed = 5\n[wind]\nspeed_mps = 3.0\nfrom_deg = 90.0\n")
+    (tmp_path / "b.toml").write_text('base = "a.toml"\n[wind]\nspeed_mps = 6.0\n')
+    sc = load_scenario(tmp_path / "b.toml")
+    assert (sc.seed, sc.wind.speed_mps, sc.wind.from_deg) == (5, 6.0, 90.0)
+    (tmp_path / "c.toml").write_text('base = "d.toml"\n')
+    (tmp_path / "d.toml").write_text('base = "c.toml"\n')
+    with pytest.raises(ParamError, match="loop"):
+        load_scenario(tmp_path / "c.toml")
+    (tmp_path / "e.toml").write_text('base = "missing.toml"\n')
+    with pytest.raises(ParamError, match="named as base"):
+        load_scenario(tmp_path / "e.toml")
