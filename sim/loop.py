@@ -47,6 +47,23 @@ class RunResult:
     summary: dict
 
 
+class StageTimer:
+    """Wall time spent in each block of the loop (for the benchmark; a perf_counter call per lap)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def start(self):
+        last = [time.perf_counter()]
+        seconds = self.seconds
+
+        def lap(name: str) -> None:
+            now = time.perf_counter()
+            seconds[name] = seconds.get(name, 0.0) + now - last[0]
+            last[0] = now
+        return lap
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM; the loop ends the run as ``aborted`` at the next control tick."""
 
@@ -163,6 +180,8 @@ class Simulation:
         self.frames_rendered = 0
         self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
         self._vision_result = None   # the latest frame's VisionResult
+        self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
+        self.timer = StageTimer()
         self._nav = None             # the latest NavEstimate
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
                                                  options=telemetry)
@@ -176,28 +195,37 @@ class Simulation:
         state = aircraft.state(tick=0, t_s=0.0)
         try:
             while tick <= max_tick:
+                lap = self.timer.start()
                 t_s = clock.time_s(tick)
                 state = aircraft.state(tick=tick, t_s=t_s)
+                lap("aircraft")
                 frame = None
                 if self.camera is not None and tick % self.camera_period == 0:
                     frame = self.camera.render(state)
                     self.frames_rendered += 1
+                    lap("camera")
                 if self.vision_nav:
-                    nav = self._vision_navigation(state=state, frame=frame, tick=tick)
+                    nav = self._vision_navigation(state=state, frame=frame, tick=tick, lap=lap)
                 else:
                     nav = nav_block.update(state)
-                if frame is not None and self.video is not None:
-                    self._nav = nav
-                    self.video.write(frame)
+                    lap("navigation")
                 self._nav = nav
                 cmd = guidance.update(nav)
                 aircraft.apply(cmd)
+                lap("guidance")
+                if frame is not None and self.video is not None:
+                    self.video.write(frame)
                 self.monitor.observe(state)
-                self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=self._vision_result if frame else None,
+                vision_result = self._vision_result if frame is not None else None
+                self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=vision_result,
                                        acquired=getattr(nav_block, "acquired", True))
                 self.log.append(self._row(state=state, nav=nav, cmd=cmd))
                 self.telemetry.on_transitions(guidance.transitions)
                 self.telemetry.on_control_tick(state=state, nav=nav, cmd=cmd, phase=guidance.phase)
+                if vision_result is not None:
+                    self.telemetry.on_detections(t_s=frame.t_s, detections=vision_result.detections,
+                                                 R_body_to_runway=self._R_measured)
+                lap("logging")
                 if stop:
                     ended_by = "aborted"
                     break
@@ -207,6 +235,7 @@ class Simulation:
                     break
                 aircraft.step(self.control_period)
                 tick += self.control_period
+                lap("aircraft")
         finally:
             self.log.close()
             self.telemetry.close()
@@ -222,20 +251,25 @@ class Simulation:
         _write_json_atomic(self.out_dir / "outcome.json", summary)
         return RunResult(outcome=outcome, out_dir=self.out_dir, summary=summary)
 
-    def _vision_navigation(self, *, state, frame, tick: int):
+    def _vision_navigation(self, *, state, frame, tick: int, lap):
         """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth."""
         readings = self.sensors.measure(state)
         if tick == 0:
             self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
         if readings.imu is not None:
             self._imu = readings.imu
+        lap("sensors")
         fix = None
         if frame is not None:
             imu = self._imu
-            self._vision_result = self.vision.process(frame, euler_rad=(imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad),
-                                                      nav=self._nav)
+            euler = (imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad)
+            self._R_measured = R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1], yaw_rad=euler[2])
+            self._vision_result = self.vision.process(frame, euler_rad=euler, nav=self._nav)
             fix = self._vision_result.fix
-        return self.navigation.update(readings=readings, fix=fix)
+            lap("vision")
+        nav = self.navigation.update(readings=readings, fix=fix)
+        lap("estimator")
+        return nav
 
     def _draw_overlay(self, image_bgr, frame) -> None:
         """Detections (circles in their colour) and the estimate's threshold position (a cross) on the video."""
