@@ -119,22 +119,45 @@ class PaperParams:
 class BlobParams:
     """Shape and contrast tests of the blob pipeline."""
 
-    min_area_px: int = 6            # smallest blob (a 5 m marker at ~300 m is ~10 px)
+    min_area_px: int = 5            # smallest blob (a 5 m marker at ~250 m on a 6 deg path is ~8 x 1 px)
     max_area_frac: float = 0.15     # largest blob as a fraction of the image area
     fill_lo: float = 0.72           # area / (pi a b) of the moment ellipse: 1 for an ellipse,
-    fill_hi: float = 1.12           # 0.95 for a half disc, 0.955 for a rectangle (see max_rect_like)
+    fill_hi: float = 1.25           # 0.95 for a half disc; tiny pixelised ellipses reach ~1.2
     min_axis_ratio: float = 0.04    # minor / major (a ground circle at 2.3 deg elevation)
-    max_rect_like: float = 0.92     # reject if the blob fills its rotated bounding box more than this (stripes)
-    min_rect_area_px: int = 60      # ... tested only on blobs of at least this area (tiny blobs are all boxy)
+    max_rect_like: float = 0.90     # reject if the blob fills its rotated bounding box more than this: ellipse
+                                    # and half disc pi/4, rectangle 1 (contour rect grown by one pixel)
+    min_rect_minor_px: float = 4.0  # ... tested only where the semi-minor axis has this many pixels (small
+                                    # pixelised ellipses are boxy; at 100 m a 5 m marker is 25 x 4 px)
     ring_px: int = 3                # width of the ring around a blob for the contrast test
-    min_sat_contrast: float = 20.0  # mean S (0-255) inside minus mean S of the ring
-    border_margin_px: int = 1       # blobs touching the image border are cut; still reported if they pass
+    min_sat_contrast: float = 20.0  # mean chroma (0-255) inside minus mean chroma of the ring
+    border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
+                                    # so they are rejected (counted in MarkerDetector.last_rejected_border)
+
+
+@dataclass(frozen=True)
+class EllipseCheckParams:
+    """Accept a blob only if its moment ellipse agrees with the ground disc expected from the hint's geometry.
+
+    The expected shape (minor/major ratio, major-axis direction) follows from
+    the camera model and attitude alone (a ground disc's image at a given pixel
+    has a shape independent of the height; only its size scales with 1/height);
+    the expected size comes from ``PredictedMarker.radius_px``.
+    """
+
+    minor_lo: float = 0.40          # measured semi-minor / expected (a 60 % occluded far half shortens it)
+    minor_hi: float = 1.6
+    minor_abs_px: float = 1.0       # ... plus this absolute slack (pixelisation, blur of 1-2 px tall blobs)
+    angle_tol_deg: float = 12.0     # major-axis direction, plus atan(1 px / semi-major) for small blobs
+    round_ratio: float = 0.7        # above this expected ratio the direction is not tested (near circles)
+    major_lo: float = 0.55          # measured semi-major / predicted radius_px (navigation error, occlusion)
+    major_hi: float = 1.8
 
 
 @dataclass(frozen=True)
 class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
+    ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
 
 
@@ -150,14 +173,27 @@ class PredictedMarker:
 class DetectionHint:
     """Context a closed-loop caller may pass; every field is optional.
 
+    ``camera`` and ``R_body_to_runway`` (the attitude): every blob must have the
+    shape of a ground disc seen at its pixel (:func:`expected_ellipse_shape`);
+    this rejects round flare ghosts and blobs of the wrong orientation.
     ``predicted``: where the markers should appear (e.g. from the navigation
     filter's predicted pose projected with the camera model); only windows of
-    ``search_radius_factor * radius + search_margin_px`` around them are searched.
+    ``search_radius_factor * radius + search_margin_px`` around them are
+    searched, only the predicted colour in each window, and (with camera and
+    attitude) the blob's size must match ``radius_px``.
     """
 
     predicted: tuple[PredictedMarker, ...] = ()
     search_radius_factor: float = 2.0
     search_margin_px: float = 12.0
+    camera: object | None = None            # vision.camera_model.PinholeCamera
+    R_body_to_runway: np.ndarray | None = None
+
+    @property
+    def R_cam_to_runway(self) -> np.ndarray | None:
+        if self.camera is None or self.R_body_to_runway is None:
+            return None
+        return np.asarray(self.R_body_to_runway, dtype=np.float64) @ self.camera.R_cam_to_body
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -187,6 +223,32 @@ def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
     return cx, cy, 2.0 * math.sqrt(l1), 2.0 * math.sqrt(l2), angle
 
 
+def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, v_px: float
+                           ) -> tuple[float, float, float] | None:
+    """Shape of the image of a small horizontal ground disc seen at pixel (u, v).
+
+    Returns ``(minor_over_major, major_angle_rad, major_px_per_m_at_unit_height)``
+    or None when the pixel's ray does not hit the ground.  The Jacobian of the
+    ground plane -> image map at the ray's ground point scales with 1 / height,
+    so ratio and direction need only the camera and attitude; the last value
+    times ``disc radius / height`` gives the semi-major axis.
+    """
+    K = camera.K
+    ray_cam = np.array([(u_px - K[0, 2]) / K[0, 0], (v_px - K[1, 2]) / K[1, 1], 1.0])
+    d = R_cam_to_runway @ ray_cam
+    if d[2] <= 1e-6:
+        return None
+    q = ray_cam / d[2]                  # camera coordinates of the ground point seen from height 1 m
+    Rt = R_cam_to_runway.T
+    J = np.empty((2, 2))
+    for k in range(2):                  # d(u, v) / d(ground x, ground y)
+        dq = Rt[:, k]
+        J[0, k] = K[0, 0] * (dq[0] * q[2] - q[0] * dq[2]) / q[2] ** 2
+        J[1, k] = K[1, 1] * (dq[1] * q[2] - q[1] * dq[2]) / q[2] ** 2
+    U, s, _ = np.linalg.svd(J)
+    return float(s[1] / s[0]), float(math.atan2(U[1, 0], U[0, 0])), float(s[0])
+
+
 @dataclass(frozen=True)
 class FeatureParams:
     """The colour features of the blob pipeline (see :func:`color_features`)."""
@@ -194,29 +256,31 @@ class FeatureParams:
     bg_downsample: int = 8          # local brightness is estimated on an image this many times smaller
     bg_blur_px: float = 2.0         # ... then blurred by this sigma (in downsampled pixels)
     ref_level: float = 128.0        # chroma is rescaled as if the local brightness were this
-    pre_blur_ksize: int = 3         # box filter before the features (sensor/uniform noise); 1 = none
+    bg_floor: int = 16              # local brightness below this is clamped (dark frames: no chroma blow-up)
+    pre_blur_w_px: int = 3          # box filter before the features (sensor/uniform noise), width ...
+    pre_blur_h_px: int = 1          # ... and height: 1 keeps the 1-2 px tall far markers' chroma
 
 
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
     """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value.
 
-    Chroma ``max - min`` is unchanged by an additive white veil (glare, haze)
-    where saturation ``(max - min) / max`` drops; dividing it by the local
-    brightness (a blurred, downsampled V) makes it invariant to exposure and
-    to brightness gradients.  Cost: ~1 ms for 640x480.
+    Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
+    (glare, haze) where saturation ``(max - min) / max`` drops; dividing it by
+    the local brightness (a blurred, downsampled V) makes it invariant to
+    exposure and to brightness gradients.  All 8-bit OpenCV arithmetic:
+    ~1 ms for 640x480 on one core.
     """
-    if params.pre_blur_ksize > 1:
-        img = cv2.blur(img, (params.pre_blur_ksize, params.pre_blur_ksize))
+    if params.pre_blur_w_px > 1 or params.pre_blur_h_px > 1:
+        img = cv2.blur(img, (params.pre_blur_w_px, params.pre_blur_h_px))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
     h, s, v = cv2.split(hsv)
-    chroma = cv2.multiply(s, v, scale=1.0 / 255.0, dtype=cv2.CV_32F)
+    chroma = cv2.multiply(s, v, scale=1.0 / 255.0)
     H, W = v.shape
     k = params.bg_downsample
     small = cv2.resize(v, (max(W // k, 1), max(H // k, 1)), interpolation=cv2.INTER_AREA)
-    small = cv2.GaussianBlur(small.astype(np.float32), (0, 0), params.bg_blur_px)
-    bg = cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
-    cn = cv2.divide(chroma, cv2.max(bg, 16.0), scale=params.ref_level)
-    cn8 = np.clip(cn, 0, 255).astype(np.uint8)
+    small = cv2.GaussianBlur(small, (0, 0), params.bg_blur_px)
+    bg = cv2.max(cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR), params.bg_floor)
+    cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
     return cv2.merge([h, cn8, v])
 
 
@@ -228,7 +292,25 @@ def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
     return cv2.bitwise_or(a, b)
 
 
+def _angle_diff_rad(a: float, b: float) -> float:
+    """Difference of two axis directions (mod pi), 0..pi/2."""
+    d = (a - b) % math.pi
+    return min(d, math.pi - d)
+
+
 # ----------------------------------------------------------------------------- blob pipeline
+
+@dataclass(frozen=True)
+class _Region:
+    """One searched rectangle of the image, with the colours wanted there and the expected marker size."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    colors: tuple[str, ...]
+    radius_px: float | None = None      # predicted semi-major axis (None: unknown)
+
 
 class MarkerDetector:
     """The blob pipeline with its loaded thresholds (immutable after construction)."""
@@ -239,73 +321,131 @@ class MarkerDetector:
 
     def detect(self, image: np.ndarray, *, hint: DetectionHint | None = None, t_s: float = float("nan")
                ) -> list[MarkerDetection]:
+        return self.detect_with_rejections(image, hint=hint, t_s=t_s)[0]
+
+    def detect_with_rejections(self, image: np.ndarray, *, hint: DetectionHint | None = None,
+                               t_s: float = float("nan")) -> tuple[list[MarkerDetection], dict[str, int]]:
+        """Detections and the number of candidate blobs rejected by each test (for diagnosis)."""
         img = _as_rgb8(image)
         H, W = img.shape[:2]
+        R_c2r = hint.R_cam_to_runway if hint is not None else None
+        cam = hint.camera if hint is not None else None
+        rejected: dict[str, int] = {}
         if hint is not None and hint.predicted:
             out: list[MarkerDetection] = []
-            for win in _windows(hint, W, H):
-                x0, y0, x1, y1 = win
-                out.extend(self._detect_region(img[y0:y1, x0:x1], x0=x0, y0=y0, full_w=W, full_h=H, t_s=t_s))
-            return _dedupe(out)
-        return self._detect_region(img, x0=0, y0=0, full_w=W, full_h=H, t_s=t_s)
+            for reg in _windows(hint, W, H):
+                out.extend(self._detect_region(img, region=reg, full_w=W, full_h=H, t_s=t_s, camera=cam,
+                                               R_cam_to_runway=R_c2r, rejected=rejected))
+            return _dedupe(out), rejected
+        reg = _Region(0, 0, W, H, COLORS)
+        return self._detect_region(img, region=reg, full_w=W, full_h=H, t_s=t_s, camera=cam,
+                                   R_cam_to_runway=R_c2r, rejected=rejected), rejected
 
-    def _detect_region(self, img: np.ndarray, *, x0: int, y0: int, full_w: int, full_h: int, t_s: float
-                       ) -> list[MarkerDetection]:
+    def _detect_region(self, image: np.ndarray, *, region: _Region, full_w: int, full_h: int, t_s: float,
+                       camera, R_cam_to_runway, rejected: dict[str, int]) -> list[MarkerDetection]:
         bp = self.params.blob
+        x0, y0 = region.x0, region.y0
+        img = image[region.y0:region.y1, region.x0:region.x1]
         hsv = color_features(img, self.params.features)
         sat = hsv[:, :, 1]
         h, w = img.shape[:2]
         max_area = bp.max_area_frac * full_w * full_h
+        m = bp.border_margin_px
         found: list[MarkerDetection] = []
-        for color in COLORS:
+
+        def reject(why: str) -> None:
+            rejected[why] = rejected.get(why, 0) + 1
+
+        for color in region.colors:
             mask = _hue_mask(hsv, self.thresholds.blob[color])
-            n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
-            for i in range(1, n):
-                area = int(stats[i, cv2.CC_STAT_AREA])
+            contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+            for cnt in contours:
+                if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
+                    continue
+                bx, by, bw, bh = cv2.boundingRect(cnt)
+                if bw * bh < bp.min_area_px:
+                    continue
+                blob = np.zeros((bh, bw), np.uint8)
+                cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
+                blob &= mask[by:by + bh, bx:bx + bw] > 0        # holes of other blobs stay out
+                mo = cv2.moments(blob, binaryImage=True)
+                area = mo["m00"]
                 if area < bp.min_area_px or area > max_area:
+                    reject("area")
                     continue
-                bx, by, bw, bh = (int(stats[i, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP,
-                                                             cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
-                blob = (labels[by:by + bh, bx:bx + bw] == i).astype(np.uint8)
-                ell = _moment_ellipse(cv2.moments(blob, binaryImage=True))
-                if ell is None:
-                    continue
+                ell = _moment_ellipse(mo)
                 cx, cy, a, b, ang = ell
                 fill = area / (math.pi * a * b)
-                if not (bp.fill_lo <= fill <= bp.fill_hi) or b / a < bp.min_axis_ratio:
+                if not (bp.fill_lo <= fill <= bp.fill_hi):
+                    reject("fill")
                     continue
-                if area >= bp.min_rect_area_px:
-                    pts = cv2.findNonZero(blob)
-                    (_, _), (rw, rh), _ = cv2.minAreaRect(pts)
-                    if area / max(rw * rh, 1.0) > bp.max_rect_like:
+                if b / a < bp.min_axis_ratio:
+                    reject("axis_ratio")
+                    continue
+                if b >= bp.min_rect_minor_px:
+                    (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
+                    if area / ((rw + 1.0) * (rh + 1.0)) > bp.max_rect_like:
+                        reject("rect_like")
                         continue
-                # saturation contrast against a ring around the blob
+                X0, Y0 = bx + x0, by + y0                           # full-image coordinates
+                cut_image = X0 < m or Y0 < m or X0 + bw > full_w - m or Y0 + bh > full_h - m
+                cut_window = bx == 0 or by == 0 or bx + bw == w or by + bh == h
+                if cut_image or cut_window:
+                    reject("border" if cut_image else "window_edge")
+                    continue
+                u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
+                if camera is not None and R_cam_to_runway is not None:
+                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=b,
+                                                 ang=ang, radius_px=region.radius_px)
+                    if why:
+                        reject(why)
+                        continue
+                # chroma contrast against a ring around the blob
                 r = bp.ring_px
-                X0, Y0, X1, Y1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
-                inner = (labels[Y0:Y1, X0:X1] == i).astype(np.uint8)
+                RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
+                inner = np.zeros((RY1 - RY0, RX1 - RX0), np.uint8)
+                inner[by - RY0:by - RY0 + bh, bx - RX0:bx - RX0 + bw] = blob
                 ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
-                s_roi = sat[Y0:Y1, X0:X1]
-                s_in = float(s_roi[inner > 0].mean())
-                s_ring = float(s_roi[ring > 0].mean()) if ring.any() else 0.0
+                s_roi = sat[RY0:RY1, RX0:RX1]
+                s_in = cv2.mean(s_roi, mask=inner)[0]
+                s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
                 contrast = s_in - s_ring
                 if contrast < bp.min_sat_contrast:
+                    reject("contrast")
                     continue
                 shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
                 score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
-                found.append(MarkerDetection(color=color, u_px=float(cents[i, 0]) + 0.5 + x0,
-                                             v_px=float(cents[i, 1]) + 0.5 + y0, radius_px=float(a), score=score,
-                                             t_s=t_s))
+                found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
         return found
 
+    def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
+                          radius_px: float | None) -> str:
+        """'' if the blob has the shape (and size) of a ground disc at (u, v), else the failed test's name."""
+        ep = self.params.ellipse
+        shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
+        if shape is None:
+            return "above_horizon"
+        ratio, ang_exp, _ = shape
+        b_exp = ratio * a
+        if not (ep.minor_lo * b_exp - ep.minor_abs_px <= b <= ep.minor_hi * b_exp + ep.minor_abs_px):
+            return "ellipse_ratio"
+        if ratio < ep.round_ratio:
+            tol = math.radians(ep.angle_tol_deg) + math.atan2(1.0, a)
+            if _angle_diff_rad(ang, ang_exp) > tol:
+                return "ellipse_angle"
+        if radius_px is not None and not (ep.major_lo * radius_px <= a <= ep.major_hi * radius_px + 1.0):
+            return "ellipse_size"
+        return ""
 
-def _windows(hint: DetectionHint, W: int, H: int) -> list[tuple[int, int, int, int]]:
+
+def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
     boxes = []
     for p in hint.predicted:
         r = hint.search_radius_factor * max(p.radius_px, 1.0) + hint.search_margin_px
         x0, y0 = int(max(p.u_px - r, 0)), int(max(p.v_px - r, 0))
         x1, y1 = int(min(p.u_px + r + 1, W)), int(min(p.v_px + r + 1, H))
         if x1 > x0 and y1 > y0:
-            boxes.append([x0, y0, x1, y1])
+            boxes.append([x0, y0, x1, y1, {p.color}, [p.radius_px]])
     # merge overlapping windows so a blob is never cut by a window seam inside another window
     merged = True
     while merged:
@@ -314,13 +454,19 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[tuple[int, int, int, i
             for j in range(i + 1, len(boxes)):
                 a, b = boxes[i], boxes[j]
                 if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]), a[4] | b[4],
+                                a[5] + b[5]]
                     del boxes[j]
                     merged = True
                     break
             if merged:
                 break
-    return [tuple(b) for b in boxes]
+    out = []
+    for x0, y0, x1, y1, colors, radii in boxes:
+        # merged windows of different sizes: no size test (the shape test still applies)
+        radius = radii[0] if len(radii) == 1 else None
+        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), radius))
+    return out
 
 
 def _dedupe(dets: list[MarkerDetection]) -> list[MarkerDetection]:
