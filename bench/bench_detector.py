@@ -2,7 +2,11 @@
 
     python bench/bench_detector.py [--seed 0] [--quick]
 
-Prints, for the paper pipeline and the blob pipeline: per-colour accuracy
+Prints first, on the project's renderer (needs OpenGL: PYOPENGL_PLATFORM=egl), per
+scenarios/conditions/*.toml file the blob detector's recall and false positives
+per frame without hint, with the camera+attitude hint and with predicted
+positions, and the median ms per 640x480 frame on the full frame and with
+the hint.  Then, for the paper pipeline and the blob pipeline: per-colour accuracy
 next to the paper's, per-condition detection rates, false positives per
 image, the occlusion fraction up to which markers are still found (every
 10 % occlusion bin with recall >= 90 %), median ms per 640x480 frame; then
@@ -146,6 +150,52 @@ def pose_from_detector(photos, detector):
               f"        {len(b):2d}/{n:<3d} {eb[0]:7.2f} {eb[1]:6.2f} {eb[2]:6.2f}")
 
 
+def render_bench(seed: int, frames_per_file: int = 6):
+    """On the project's renderer: recall and FP per frame per condition file (no hint / shape hint / full hint),
+    median detector ms per 640x480 frame on the full frame and with the hint."""
+    import glob
+    from sim.camera.renderer import CameraRenderer
+    from vision.detector import DetectionHint
+    from vision.evaluate import score_image
+    from vision.render_eval import flare_state, frame_truths, glide_path_state, predicted_hint
+    det = MarkerDetector()
+    rng = np.random.default_rng(seed)
+    t_full, t_hint = [], []
+    print("\n== project renderer, 640x480, glide path 20-250 m + flare, pose jitter; found/required, FP per frame")
+    print("  condition          no hint          camera+attitude   + predicted (1 m, 0.5 deg off)")
+    root = Path(__file__).resolve().parents[1]
+    for f in sorted(glob.glob(str(root / "scenarios" / "conditions" / "*.toml"))):
+        sc = load_scenario(f)
+        cam = PinholeCamera.from_params(sc.camera)
+        acc = [[0, 0, 0] for _ in range(3)]
+        with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(int(rng.integers(2**31)))) as r:
+            for k in range(frames_per_file):
+                if k == frames_per_file - 1:
+                    st = flare_state(sc, x_runway_m=float(rng.uniform(-10, 40)), height_m=float(rng.uniform(2, 5)),
+                                     pitch_deg=float(rng.uniform(0, 8)), rng=rng)
+                else:
+                    st = glide_path_state(sc, distance_m=float(rng.uniform(20, 250)), rng=rng)
+                fr = r.render(st)
+                truths = frame_truths(sc, fr)
+                hints = (None, DetectionHint(camera=cam, R_body_to_runway=st.R_body_to_runway),
+                         predicted_hint(sc, st, position_error_m=rng.normal(0, 1.0, 3), attitude_error_deg=0.5, rng=rng))
+                for a, h in zip(acc, hints):
+                    t0 = time.perf_counter()
+                    dets = det.detect(fr.image_rgb, hint=h)
+                    dt = (time.perf_counter() - t0) * 1e3
+                    if h is None:
+                        t_full.append(dt)
+                    elif h.predicted:
+                        t_hint.append(dt)
+                    s = score_image(dets, truths)
+                    a[0] += sum(x for t, x in zip(truths, s.found) if t.scored)
+                    a[1] += sum(t.scored for t in truths)
+                    a[2] += s.n_false_positives
+        print(f"  {Path(f).stem:16s} " + "   ".join(f"{a[0]:3d}/{a[1]:<3d} FP {a[2] / frames_per_file:4.2f}" for a in acc))
+    print(f"  median detector time per 640x480 frame: full frame {np.median(t_full):.2f} ms, "
+          f"with predicted-position hint {np.median(t_hint):.2f} ms")
+
+
 def _range_bin(r):
     return min(APPROACH_RANGES_M, key=lambda x: abs(x - r))
 
@@ -154,7 +204,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="a third of the images")
+    ap.add_argument("--render-only", action="store_true", help="only the project-renderer part (needs OpenGL)")
     a = ap.parse_args(argv)
+    render_bench(a.seed)
+    if a.render_only:
+        return
     rng = np.random.default_rng(a.seed)
     scale = 1 / 3 if a.quick else 1.0
     t0 = time.time()

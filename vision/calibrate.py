@@ -4,12 +4,22 @@ Run from the repository root::
 
     python -m vision.calibrate            # writes vision/color_thresholds.json
 
-Procedure (reproducible: fixed seed, printed summary):
+Procedure (reproducible: fixed seeds, printed summary):
 
-1. Synthesise calibration photographs with the independent test generator
-   (``tests/photo_synth.py``), seeds disjoint from those of the tests and the
-   bench: every imaging condition of the paper, the paper's 6 m scene and the
-   approach scene (20-300 m), with and without occlusion.
+1. Two pixel sources, so that the thresholds are not tuned to one image model:
+
+   * ``synth``: calibration photographs from the independent test generator
+     (``tests/photo_synth.py``), seeds disjoint from those of the tests and
+     the bench: every imaging condition of the paper, the paper's 6 m scene
+     and the approach scene (20-300 m), with and without occlusion.
+   * ``render``: frames of the project's renderer (``sim/camera``) for every
+     scenario in ``scenarios/conditions/*.toml``, with the scenario's
+     occlusion and with 40 % occlusion, on the glide path (20-250 m) and in
+     the flare (2-5 m high, pitch 0-8 deg), with pose jitter from a seeded
+     Generator (``vision/render_eval.py``); ground truth from the camera model.
+     Needs OpenGL (``PYOPENGL_PLATFORM=egl``).
+
+   The generator stays the held-out test: tests and benches use other seeds.
 2. Sample pixels: marker pixels (inside the ground-truth marker masks of
    unoccluded images, eroded by one pixel where the marker is large enough)
    per colour, and background pixels (outside all dilated marker masks:
@@ -54,6 +64,11 @@ class CalibrationParams:
     hue_pct: tuple[float, float] = (2.0, 98.0)
     paper_pct: tuple[float, float] = (2.5, 97.5)
     paper_sat_floor: float = 0.15   # marker pixels below this S (gray, clipped white) are not "the colour"
+    render_seed: int = 20240602     # pose jitter of the rendered frames (tests and benches use 0...999)
+    render_distances_m: tuple[float, ...] = (20.0, 40.0, 80.0, 120.0, 180.0, 250.0)
+    render_flare_frames: int = 2    # per scenario and occlusion state
+    render_occlusions: tuple[float | None, ...] = (None, 0.4)   # None: the scenario file's own occlusion
+    conditions_dir: str = "scenarios/conditions"
 
 
 def _load_synth():
@@ -87,24 +102,61 @@ def sample_pixels(params: CalibrationParams) -> tuple[dict, dict]:
         photo = ps.synth_photo(rng, **job)
         img = photo.image_rgb
         both = np.concatenate([img, color_features(img)], axis=2)
-        H, W = img.shape[:2]
-        near = np.zeros((H, W), np.uint8)
-        for m in photo.markers:
-            x0, y0, x1, y1 = m.bbox
-            near[y0:y1, x0:x1] |= m.mask.astype(np.uint8)
-            if not photo.occluded:
-                mk = m.mask.astype(np.uint8)
-                if min(mk.shape) >= 7:
-                    mk = cv2.erode(mk, np.ones((3, 3), np.uint8))
-                marker[m.color].append(both[y0:y1, x0:x1][mk > 0])
-        near = cv2.dilate(near, np.ones((9, 9), np.uint8))
-        pix = both[near == 0]
-        if len(pix) > params.bg_samples_per_image:
-            pix = pix[rng.choice(len(pix), params.bg_samples_per_image, replace=False)]
-        bg.append(pix)
-    def split(a):
-        return {"rgb": a[:, :3], "feat": a[:, 3:]}
-    return {c: split(np.concatenate(v)) for c, v in marker.items()}, split(np.concatenate(bg))
+        _sample_truths(both, photo.markers, marker=marker, bg=bg, rng=rng, params=params, occluded=photo.occluded)
+    return {c: _split(np.concatenate(v)) for c, v in marker.items()}, _split(np.concatenate(bg))
+
+
+def _sample_truths(both: np.ndarray, truths, *, marker: dict, bg: list, rng: np.random.Generator,
+                   params: CalibrationParams, occluded: bool) -> None:
+    """Append marker pixels (unoccluded images only) and background pixels of one image."""
+    H, W = both.shape[:2]
+    near = np.zeros((H, W), np.uint8)
+    for m in truths:
+        x0, y0, x1, y1 = m.bbox
+        near[y0:y1, x0:x1] |= m.mask.astype(np.uint8)
+        if not occluded:
+            mk = m.mask.astype(np.uint8)
+            if min(mk.shape) >= 7:
+                mk = cv2.erode(mk, np.ones((3, 3), np.uint8))
+            marker[m.color].append(both[y0:y1, x0:x1][mk > 0])
+    near = cv2.dilate(near, np.ones((9, 9), np.uint8))
+    pix = both[near == 0]
+    if len(pix) > params.bg_samples_per_image:
+        pix = pix[rng.choice(len(pix), params.bg_samples_per_image, replace=False)]
+    bg.append(pix)
+
+
+def _split(a: np.ndarray) -> dict:
+    return {"rgb": a[:, :3], "feat": a[:, 3:]}
+
+
+def sample_render_pixels(params: CalibrationParams) -> tuple[dict, dict]:
+    """Marker and background pixels of the project's renderer, every scenario in ``conditions_dir``."""
+    from sim.camera.renderer import CameraRenderer        # lazy: needs OpenGL
+    from sim.scenario import load_scenario
+    from vision.render_eval import flare_state, frame_truths, glide_path_state
+    root = Path(__file__).resolve().parents[1]
+    files = sorted((root / params.conditions_dir).glob("*.toml"))
+    if not files:
+        raise FileNotFoundError(f"no scenario files in {root / params.conditions_dir}; run from a full checkout")
+    rng = np.random.default_rng(params.render_seed)
+    marker = {c: [] for c in COLORS}
+    bg: list[np.ndarray] = []
+    for f in files:
+        for occ in params.render_occlusions:
+            sc = load_scenario(f, overrides=() if occ is None else (f"imaging.occlusion={occ}",))
+            with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(int(rng.integers(2**31)))) as r:
+                states = [glide_path_state(sc, distance_m=d, rng=rng) for d in params.render_distances_m]
+                states += [flare_state(sc, x_runway_m=float(rng.uniform(-10.0, 40.0)),
+                                       height_m=float(rng.uniform(2.0, 5.0)), pitch_deg=float(rng.uniform(0.0, 8.0)),
+                                       rng=rng) for _ in range(params.render_flare_frames)]
+                for st in states:
+                    fr = r.render(st)
+                    img = fr.image_rgb
+                    both = np.concatenate([img, color_features(img)], axis=2)
+                    _sample_truths(both, frame_truths(sc, fr), marker=marker, bg=bg, rng=rng, params=params,
+                                   occluded=sc.imaging.occlusion > 0.0)
+    return {c: _split(np.concatenate(v)) for c, v in marker.items()}, _split(np.concatenate(bg))
 
 
 def _hsv_full(rgb: np.ndarray) -> np.ndarray:
@@ -141,32 +193,47 @@ def _split_overlaps(hues: dict[str, list[float]], period: float) -> None:
                 hues[b][0] = (mid + 0.5) % period
 
 
-def calibrate_blob(marker: dict[str, np.ndarray], bg: np.ndarray, params: CalibrationParams) -> dict:
-    bg_hsv = bg["feat"].astype(np.int32)
+def _equal_mix(arrays: list[np.ndarray], rng: np.random.Generator) -> np.ndarray:
+    """Concatenate with the same number of rows from each array (subsampled to the smallest)."""
+    n = min(len(x) for x in arrays)
+    return np.concatenate([x[rng.choice(len(x), n, replace=False)] if len(x) > n else x for x in arrays])
+
+
+def calibrate_blob(sources: dict[str, tuple[dict, dict]], params: CalibrationParams) -> dict:
+    """Per colour: hue range from both sources (equal weight), then (chroma_min, V_min) for the best worst-source
+    marker-pixel recall with the background rate <= max_bg_rate in every source."""
+    rng = np.random.default_rng(params.seed)
     hues = {}
     for color in COLORS:
-        mh = marker[color]["feat"].astype(np.int32)
-        sel = mh[:, 1] >= params.hue_sat_floor
-        hues[color] = list(_circular_range(mh[sel, 0].astype(float), 256.0, params.hue_pct))
+        per_src = []
+        for marker, _ in sources.values():
+            mh = marker[color]["feat"].astype(np.int32)
+            per_src.append(mh[mh[:, 1] >= params.hue_sat_floor, 0].astype(float))
+        hues[color] = list(_circular_range(_equal_mix(per_src, rng), 256.0, params.hue_pct))
     _split_overlaps(hues, 256.0)
     out = {}
     for color in COLORS:
-        mh = marker[color]["feat"].astype(np.int32)
         lo, hi = hues[color]
         lo_i, hi_i = int(np.ceil(lo)) % 256, int(np.floor(hi)) % 256
-        # cumulative counts N(S >= s, V >= v) for marker and background pixels inside the hue range
+
         def cum(hsv):
+            # cumulative counts N(C >= c, V >= v) of the pixels inside the hue range
             m = _in_hue(hsv[:, 0], lo_i, hi_i)
             hist, _, _ = np.histogram2d(hsv[m, 1], hsv[m, 2], bins=256, range=[[0, 256], [0, 256]])
             return hist[::-1, ::-1].cumsum(0).cumsum(1)[::-1, ::-1]
-        rec = cum(mh) / len(mh)
-        fpr = cum(bg_hsv) / len(bg_hsv)
-        ok = fpr <= params.max_bg_rate
-        score = np.where(ok, rec, -1.0)
+        recs, fprs = {}, {}
+        for name, (marker, bg) in sources.items():
+            mh = marker[color]["feat"].astype(np.int32)
+            bh = bg["feat"].astype(np.int32)
+            recs[name] = cum(mh) / len(mh)
+            fprs[name] = cum(bh) / len(bh)
+        worst_rec = np.minimum.reduce(list(recs.values()))
+        ok = np.logical_and.reduce([f <= params.max_bg_rate for f in fprs.values()])
+        score = np.where(ok, worst_rec, -1.0)
         s_min, v_min = np.unravel_index(int(np.argmax(score)), score.shape)
         out[color] = dict(hue_lo=lo_i, hue_hi=hi_i, sat_min=int(s_min), val_min=int(v_min),
-                          pixel_recall=round(float(rec[s_min, v_min]), 4),
-                          background_rate=float(f"{fpr[s_min, v_min]:.3g}"))
+                          pixel_recall={k: round(float(r[s_min, v_min]), 4) for k, r in recs.items()},
+                          background_rate={k: float(f"{f[s_min, v_min]:.3g}") for k, f in fprs.items()})
     return out
 
 
@@ -185,14 +252,17 @@ def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) ->
 
 
 def run(params: CalibrationParams, out_path: Path) -> dict:
-    marker, bg = sample_pixels(params)
+    sources = {"synth": sample_pixels(params), "render": sample_render_pixels(params)}
+    synth_marker = sources["synth"][0]
     data = {
-        "source": "python -m vision.calibrate (tests/photo_synth.py, all conditions, paper and approach scenes)",
+        "source": "python -m vision.calibrate (tests/photo_synth.py and the project's renderer, "
+                  "scenarios/conditions/*.toml, approach and flare)",
         "params": {k: (list(v) if isinstance(v, tuple) else v) for k, v in params.__dict__.items()},
-        "n_marker_pixels": {c: int(len(v["rgb"])) for c, v in marker.items()},
-        "n_background_pixels": int(len(bg["rgb"])),
-        "blob": calibrate_blob(marker, bg, params),
-        "paper": calibrate_paper(marker, params),
+        "n_marker_pixels": {name: {c: int(len(v["rgb"])) for c, v in m.items()} for name, (m, _) in sources.items()},
+        "n_background_pixels": {name: int(len(bg["rgb"])) for name, (_, bg) in sources.items()},
+        "blob": calibrate_blob(sources, params),
+        # the paper pipeline stays calibrated as in the paper (its own photographs: the generator's paper scene)
+        "paper": calibrate_paper(synth_marker, params),
     }
     out_path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return data

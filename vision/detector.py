@@ -259,6 +259,17 @@ class FeatureParams:
     bg_floor: int = 16              # local brightness below this is clamped (dark frames: no chroma blow-up)
     pre_blur_w_px: int = 3          # box filter before the features (sensor/uniform noise), width ...
     pre_blur_h_px: int = 1          # ... and height: 1 keeps the 1-2 px tall far markers' chroma
+    noisy_sigma_dn: float = 5.5     # estimated pixel noise (8-bit levels) above which the image counts as noisy
+    noisy_blur_px: int = 5          # ... and gets a square box filter of this size instead (uniform noise)
+    noise_row_step: int = 4         # noise estimated on every 4th row (robust MAD of horizontal differences)
+
+
+def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
+    """Robust pixel-noise estimate of the green channel: 1.4826 MAD of horizontal differences / sqrt 2."""
+    g = img[::params.noise_row_step, :, 1].astype(np.int16)
+    if g.shape[1] < 2:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(np.diff(g, axis=1))) / math.sqrt(2.0))
 
 
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
@@ -270,7 +281,9 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> 
     exposure and to brightness gradients.  All 8-bit OpenCV arithmetic:
     ~1 ms for 640x480 on one core.
     """
-    if params.pre_blur_w_px > 1 or params.pre_blur_h_px > 1:
+    if noise_sigma_dn(img, params) > params.noisy_sigma_dn:
+        img = cv2.blur(img, (params.noisy_blur_px, params.noisy_blur_px))
+    elif params.pre_blur_w_px > 1 or params.pre_blur_h_px > 1:
         img = cv2.blur(img, (params.pre_blur_w_px, params.pre_blur_h_px))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
     h, s, v = cv2.split(hsv)
@@ -309,7 +322,10 @@ class _Region:
     x1: int
     y1: int
     colors: tuple[str, ...]
-    radius_px: float | None = None      # predicted semi-major axis (None: unknown)
+    radii_px: tuple[tuple[str, float], ...] = ()   # predicted semi-major axis per colour (absent: unknown)
+
+    def radius_px(self, color: str) -> float | None:
+        return dict(self.radii_px).get(color)
 
 
 class MarkerDetector:
@@ -396,7 +412,7 @@ class MarkerDetector:
                 u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
                 if camera is not None and R_cam_to_runway is not None:
                     why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=b,
-                                                 ang=ang, radius_px=region.radius_px)
+                                                 ang=ang, radius_px=region.radius_px(color))
                     if why:
                         reject(why)
                         continue
@@ -445,7 +461,7 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
         x0, y0 = int(max(p.u_px - r, 0)), int(max(p.v_px - r, 0))
         x1, y1 = int(min(p.u_px + r + 1, W)), int(min(p.v_px + r + 1, H))
         if x1 > x0 and y1 > y0:
-            boxes.append([x0, y0, x1, y1, {p.color}, [p.radius_px]])
+            boxes.append([x0, y0, x1, y1, {p.color}, [(p.color, p.radius_px)]])
     # merge overlapping windows so a blob is never cut by a window seam inside another window
     merged = True
     while merged:
@@ -463,9 +479,10 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
                 break
     out = []
     for x0, y0, x1, y1, colors, radii in boxes:
-        # merged windows of different sizes: no size test (the shape test still applies)
-        radius = radii[0] if len(radii) == 1 else None
-        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), radius))
+        # a colour predicted twice in one merged window (6 or 8 markers): no size test for it (shape still tested)
+        names = [c for c, _ in radii]
+        unique = tuple((c, r) for c, r in radii if names.count(c) == 1)
+        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), unique))
     return out
 
 

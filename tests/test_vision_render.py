@@ -1,0 +1,132 @@
+"""The colour-marker detector on the project's renderer: approach and flare, every imaging condition, the hint,
+border-cut markers.  All at the default 640x480 (marker size in pixels is what the checks are about)."""
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sim.scenario import load_scenario
+from vision.camera_model import PinholeCamera
+from vision.detector import DetectionHint, MarkerDetector
+from vision.evaluate import score_image
+from vision.render_eval import flare_state, frame_truths, glide_path_state, predicted_hint
+
+pytest.importorskip("pyrender")
+from sim.camera.renderer import CameraRenderer  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CONDITION_FILES = sorted((ROOT / "scenarios" / "conditions").glob("*.toml"))
+# Glare (sun 16 deg up, straight ahead, strength 1.5) washes the markers to near white while its lobe lies on
+# them: measured on this renderer, found reliably only from ~30 m on (see vision/README.md).
+# Lens flare (red ghosts over the markers) and the 40 % occlusion file: measured 12 of 14 on these frames.
+HARDER = {"lens_flare", "occlusion"}
+GLARE_FAR = {"glare", "glare_below_15m"}   # the latter: glare once the camera is below 15 m (within ~110 m)
+
+
+@pytest.fixture(scope="module")
+def detector():
+    return MarkerDetector()
+
+
+def _recall_fp(sc, states, detector, *, seed=0, shape_hint=False):
+    """Found and required markers, false positives; ``shape_hint``: pass camera and true attitude (closed loop)."""
+    found = total = fp = 0
+    cam = PinholeCamera.from_params(sc.camera)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(seed)) as r:
+        for st in states:
+            fr = r.render(st)
+            truths = frame_truths(sc, fr)
+            hint = DetectionHint(camera=cam, R_body_to_runway=st.R_body_to_runway) if shape_hint else None
+            s = score_image(detector.detect(fr.image_rgb, hint=hint), truths)
+            found += sum(f for t, f in zip(truths, s.found) if t.scored)
+            total += sum(t.scored for t in truths)
+            fp += s.n_false_positives
+    return found, total, fp
+
+
+@pytest.mark.parametrize("path", CONDITION_FILES, ids=lambda p: p.stem)
+def test_every_condition_along_the_approach_and_flare(path, detector):
+    sc = load_scenario(path)
+    rng = np.random.default_rng(7)
+    dists = (20.0,) if path.stem in GLARE_FAR else (150.0, 60.0, 20.0)
+    states = [glide_path_state(sc, distance_m=d, rng=rng) for d in dists]
+    states.append(flare_state(sc, x_runway_m=20.0, height_m=3.0, pitch_deg=6.0, rng=rng))
+    found, total, fp = _recall_fp(sc, states, detector, shape_hint=True)
+    assert total >= 2 * len(states)
+    # measured: every scored marker in these frames for the other condition files, no false positive
+    assert found >= total - (2 if path.stem in HARDER else 0), (path.stem, found, total)
+    assert fp == 0, (path.stem, fp)
+
+
+def test_recall_per_distance_band_nominal(detector):
+    sc = load_scenario(None)
+    rng = np.random.default_rng(11)
+    bands = {"200-300 m": (300.0, 250.0, 200.0), "60-150 m": (150.0, 100.0, 60.0), "0-45 m": (45.0, 20.0, 0.0)}
+    for name, dists in bands.items():
+        found, total, fp = _recall_fp(sc, [glide_path_state(sc, distance_m=d, rng=rng) for d in dists], detector)
+        # measured: all markers found in every band (the old detector found 1 of 4 at 60 and 100 m)
+        assert found == total and total >= 8, (name, found, total)
+        assert fp == 0, (name, fp)
+
+
+def test_forty_percent_occlusion(detector):
+    sc = load_scenario(None, overrides=("imaging.occlusion=0.4",))
+    rng = np.random.default_rng(13)
+    states = [glide_path_state(sc, distance_m=d, rng=rng) for d in (100.0, 60.0, 20.0)]
+    found, total, fp = _recall_fp(sc, states, detector)
+    assert found >= total - 1 and total >= 10, (found, total)
+    assert fp == 0
+
+
+def test_hint_windows_and_expected_ellipse(detector):
+    sc = load_scenario(None)
+    st = glide_path_state(sc, distance_m=60.0)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
+        fr = r.render(st)
+    truths = frame_truths(sc, fr)
+    img = fr.image_rgb.copy()
+    # a round red "flare ghost" on the grass, far from every marker
+    cv2.circle(img, (560, 420), 12, (230, 40, 30), -1)
+    full = detector.detect(img)
+    assert any(d.color == "red" and abs(d.u_px - 560) < 3 and abs(d.v_px - 420) < 3 for d in full)
+    # with camera and attitude only: the disc is not the shape of a ground marker there, so it is rejected
+    shape_hint = DetectionHint(camera=PinholeCamera.from_params(sc.camera), R_body_to_runway=st.R_body_to_runway)
+    shaped, rejected = detector.detect_with_rejections(img, hint=shape_hint)
+    assert not any(abs(d.u_px - 560) < 20 and abs(d.v_px - 420) < 20 for d in shaped)
+    assert rejected.get("ellipse_ratio", 0) >= 1
+    assert all(score_image(shaped, truths).found)
+    # with predicted positions from a pose estimate 1.5 m off: only the windows, every marker still found
+    hint = predicted_hint(sc, st, position_error_m=np.array([1.5, -1.0, 0.5]), attitude_error_deg=0.5,
+                          rng=np.random.default_rng(1))
+    dets = detector.detect(img, hint=hint)
+    assert all(score_image(dets, truths).found)
+    assert len(dets) == 4
+
+
+def test_wrong_size_prediction_rejected(detector):
+    sc = load_scenario(None)
+    st = glide_path_state(sc, distance_m=60.0)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
+        fr = r.render(st)
+    hint = predicted_hint(sc, st)
+    from dataclasses import replace
+    tiny = replace(hint, predicted=tuple(replace(p, radius_px=p.radius_px / 3.0) for p in hint.predicted))
+    dets, rej = detector.detect_with_rejections(fr.image_rgb, hint=tiny)
+    assert dets == [] and rej.get("ellipse_size", 0) >= 1
+
+
+def test_border_cut_marker_gives_no_biased_centre(detector):
+    sc = load_scenario(None)
+    st = glide_path_state(sc, distance_m=30.0)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
+        fr = r.render(st)
+    truths = {t.color: t for t in frame_truths(sc, fr)}
+    yellow = truths["yellow"]
+    assert yellow.scored
+    x0 = int(round(yellow.u_px))                          # crop through the yellow marker's centre
+    crop = np.ascontiguousarray(fr.image_rgb[:, x0:])
+    dets, rejected = detector.detect_with_rejections(crop)
+    assert not any(d.color == "yellow" for d in dets)
+    assert rejected.get("border", 0) >= 1
+    assert any(d.color == "blue" for d in dets)           # the whole marker on the other side is still found
