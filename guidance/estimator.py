@@ -77,7 +77,7 @@ BB_ = 9
 BG_ = slice(10, 13)
 W_ = slice(13, 15)
 DIM_X = 15
-SENSORS = ("vision", "gps", "baro", "airspeed")
+SENSORS = ("vision", "gps", "baro", "airspeed", "ground", "zupt")
 _T_TOL_S = 1e-6   # times closer than this are the same tick
 
 
@@ -114,6 +114,7 @@ class _Measurement:
     t_s: float
     z: np.ndarray         # (m, 1)
     R: np.ndarray         # (m, m)
+    H: np.ndarray | None = None   # (m, DIM_X) for the linear pseudo-measurements ("ground", "zupt")
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,6 +181,7 @@ class MarkerNavEstimator:
         self._imu: ImuSample | None = None
         self._airspeed: AirspeedSample | None = None
         self._weight_on_wheels = False
+        self._still_since_s = math.nan   # start of the current stationary stretch of IMU samples
         self._epochs: list[_Epoch] = []
         self.innovations: list[Innovation] = []
         self.rejections: list[Rejection] = []
@@ -312,7 +314,10 @@ class MarkerNavEstimator:
         """Try one update; with ``gate``, undo it if its NIS exceeds the threshold. Returns (accepted, NIS)."""
         ekf = self.ekf
         x0, P0 = ekf.x.copy(), ekf.P.copy()
-        ekf.update(m.z, HJacobian=lambda x: self._H(m.sensor, x), Hx=lambda x: self._hx(m.sensor, x), R=m.R)
+        if m.H is not None:
+            ekf.update(m.z, HJacobian=lambda x: m.H, Hx=lambda x: m.H @ x, R=m.R)
+        else:
+            ekf.update(m.z, HJacobian=lambda x: self._H(m.sensor, x), Hx=lambda x: self._hx(m.sensor, x), R=m.R)
         nis = ekf.mahalanobis ** 2
         if gate and nis > self.gate_threshold[len(m.z)]:
             ekf.x, ekf.P = x0, P0
@@ -401,10 +406,38 @@ class MarkerNavEstimator:
         if gps is not None:
             self._add(_Measurement(sensor="gps", t_s=gps.t_s, z=np.asarray(gps.p_runway_m, float).reshape(3, 1),
                                    R=self._R_gps))
+        if weight_on_wheels and imu is not None:
+            self._add_ground_constraints(imu)
         for fix in sorted(fixes, key=lambda f: f.t_s):
             self._add(_Measurement(sensor="vision", t_s=fix.t_s, z=np.asarray(fix.p_body_runway_m, float).reshape(3, 1),
                                    R=np.asarray(fix.cov_runway_m2, float)))
         return self.estimate()
+
+    def _add_ground_constraints(self, imu: ImuSample) -> None:
+        """Pseudo-measurements while the wheels are on the ground.
+
+        Non-holonomic: the velocity across the heading and the vertical velocity are zero,
+        ``[-sin psi, cos psi, 0] v = 0`` and ``v_z = 0``: the rollout's dead reckoning cannot drift
+        sideways once the markers are behind.  Zero-velocity update (ZUPT): when every body rate
+        and the specific-force magnitude have looked stationary for ``zupt_window_s``,
+        ``v = 0``: a standing aircraft's velocity estimate does not wander off with the bias.
+        """
+        p = self.params
+        psi = imu.yaw_runway_rad
+        H = np.zeros((2, DIM_X))
+        H[0, 3], H[0, 4] = -math.sin(psi), math.cos(psi)
+        H[1, 5] = 1.0
+        self._add(_Measurement(sensor="ground", t_s=imu.t_s, z=np.zeros((2, 1)),
+                               R=np.diag([p.ground_lateral_sigma_mps ** 2, p.ground_vertical_sigma_mps ** 2]), H=H))
+        still = (float(np.max(np.abs(imu.omega_body_radps))) < p.zupt_gyro_max_radps
+                 and abs(float(np.linalg.norm(imu.accel_body_mps2)) - p.gravity_mps2) < p.zupt_accel_tolerance_mps2)
+        self._still_since_s = (self._still_since_s if math.isfinite(self._still_since_s) else imu.t_s) if still \
+            else math.nan
+        if still and imu.t_s - self._still_since_s >= p.zupt_window_s:
+            Hz = np.zeros((3, DIM_X))
+            Hz[:, V_] = np.eye(3)
+            self._add(_Measurement(sensor="zupt", t_s=imu.t_s, z=np.zeros((3, 1)),
+                                   R=np.eye(3) * p.zupt_sigma_mps ** 2, H=Hz))
 
     def estimate(self, *, t_s: float | None = None) -> NavEstimate:
         """The estimate at the filter time, or predicted ahead to a later ``t_s`` (the filter is not changed)."""

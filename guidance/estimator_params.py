@@ -36,3 +36,15 @@ class EstimatorParams:
     history_s: float = param(0.5, unit="s", lo=0.0, hi=5.0,
                              doc="state history kept to apply a late measurement at its capture time; "
                                  "older ones are dropped and recorded; must exceed sensors.vision.latency_s")
+    ground_lateral_sigma_mps: float = param(0.3, unit="m/s", lo=0.001, hi=10.0,
+                                            doc="on the wheels: velocity across the heading is zero to this sigma "
+                                                "(tyres do not slide sideways; the non-holonomic constraint)")
+    ground_vertical_sigma_mps: float = param(0.1, unit="m/s", lo=0.001, hi=10.0,
+                                             doc="on the wheels: vertical velocity is zero to this sigma")
+    zupt_window_s: float = param(0.5, unit="s", lo=0.05, hi=10.0,
+                                 doc="zero-velocity update: the IMU must look stationary for this long")
+    zupt_gyro_max_radps: float = param(0.02, unit="rad/s", lo=0.0, hi=1.0,
+                                       doc="stationary: every body rate below this over the window")
+    zupt_accel_tolerance_mps2: float = param(0.15, unit="m/s^2", lo=0.0, hi=5.0,
+                                             doc="stationary: |specific force| within this of gravity over the window")
+    zupt_sigma_mps: float = param(0.02, unit="m/s", lo=0.001, hi=1.0, doc="zero-velocity update: sigma per axis")
