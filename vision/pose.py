@@ -96,7 +96,7 @@ def _assignments(dets, layout: MarkerLayout, limit: int):
 def _select(dets: list[MarkerDetection], layout: MarkerLayout) -> list[MarkerDetection]:
     """Keep at most as many detections per colour as the layout has markers of it (best scores)."""
     out = []
-    for color in set(layout.colors):
+    for color in dict.fromkeys(layout.colors):  # ordered: set order depends on PYTHONHASHSEED
         ds = sorted((d for d in dets if d.color == color), key=lambda d: -d.score)
         out.extend(ds[:layout.colors.count(color)])
     return out
