@@ -53,17 +53,15 @@ class VisionBlock:
         """
         J = np.zeros((3, 3))
         h = self.params.attitude_step_rad
-        for k in range(3):
-            p_pm = []
-            for sign in (1.0, -1.0):
-                e = euler_rad.copy()
-                e[k] += sign * h
-                R = R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2])
-                f = estimate_pose(detections, self.camera, self.layout, attitude=R)
-                if f is None or f.method != fix.method:
-                    return fix
-                p_pm.append(np.asarray(f.p_body_runway_m))
-            J[:, k] = (p_pm[0] - p_pm[1]) / (2.0 * h)
+        p0 = np.asarray(fix.p_body_runway_m)
+        for k in range(3):   # forward differences: the fix is smooth in the attitude at this step size
+            e = euler_rad.copy()
+            e[k] += h
+            f = estimate_pose(detections, self.camera, self.layout,
+                              attitude=R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2]))
+            if f is None or f.method != fix.method:
+                return fix
+            J[:, k] = (np.asarray(f.p_body_runway_m) - p0) / h
         cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
         return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)))
 

@@ -1,0 +1,52 @@
+"""The whole closed loop on vision navigation: simulated seconds per wall second, and where the time goes.
+
+    PYOPENGL_PLATFORM=egl .venv/bin/python bench/bench_closed_loop.py [--seconds S]
+
+Runs scenarios/vision/nominal.toml with the camera at 20 Hz at 640x480 and at 1280x960 (rendering,
+imaging conditions, detection, pose, filter, guidance and logging all included) and prints, per
+resolution, the speed against real time and the wall milliseconds per camera frame spent in each
+stage.  Targets (issue 5): at least 5x real time at 640x480, 2x at 1280x960.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sim.loop import Simulation, StopFlag  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+
+TARGETS = {(640, 480): 5.0, (1280, 960): 2.0}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=60.0, help="simulated time limit per run")
+    args = ap.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    for (w, h), target in TARGETS.items():
+        sc = load_scenario(ROOT / "scenarios" / "vision" / "nominal.toml",
+                           overrides=(f"camera.width={w}", f"camera.height={h}", "camera.rate_hz=20",
+                                      f"sim.max_time_s={args.seconds}"))
+        with tempfile.TemporaryDirectory() as d:
+            sim = Simulation(sc, out_dir=Path(d))
+            w0, c0 = time.perf_counter(), time.process_time()
+            s = sim.run(stop=StopFlag()).summary
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        rate = s["sim_time_s"] / wall
+        frames = max(s["camera"]["frames"], 1)
+        print(f"{w}x{h}: {s['sim_time_s']:.1f} s simulated in {wall:.1f} s wall ({cpu:.1f} s CPU): "
+              f"{rate:.2f} x real time (target {target:g} x, ratio {rate / target:.2f}); outcome {s['outcome']}")
+        for name, sec in sorted(sim.timer.seconds.items(), key=lambda kv: -kv[1]):
+            print(f"    {name:11s} {1e3 * sec / frames:7.2f} ms per camera frame  ({100 * sec / wall:4.1f} %)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
