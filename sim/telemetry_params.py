@@ -16,15 +16,15 @@ class TelemetryParams:
     """MAVLink telemetry streams (DIR/telemetry.tlog, and --mavlink live): rates and identity."""
 
     heartbeat_rate_hz: int = param(1, unit="Hz", lo=1, hi=1200, doc="HEARTBEAT rate (flight mode = guidance phase)")
-    sys_status_rate_hz: int = param(2, unit="Hz", lo=1, hi=1200, doc="SYS_STATUS rate")
-    attitude_rate_hz: int = param(20, unit="Hz", lo=1, hi=1200, doc="ATTITUDE rate")
-    global_position_rate_hz: int = param(10, unit="Hz", lo=1, hi=1200, doc="GLOBAL_POSITION_INT rate (true state)")
-    local_position_rate_hz: int = param(10, unit="Hz", lo=1, hi=1200,
+    sys_status_rate_hz: int = param(1, unit="Hz", lo=1, hi=1200, doc="SYS_STATUS rate")
+    attitude_rate_hz: int = param(10, unit="Hz", lo=1, hi=1200, doc="ATTITUDE rate")
+    global_position_rate_hz: int = param(5, unit="Hz", lo=1, hi=1200, doc="GLOBAL_POSITION_INT rate (true state)")
+    local_position_rate_hz: int = param(5, unit="Hz", lo=1, hi=1200,
                                         doc="LOCAL_POSITION_NED rate (true state, NED at the threshold)")
-    vfr_hud_rate_hz: int = param(10, unit="Hz", lo=1, hi=1200, doc="VFR_HUD rate")
-    nav_cov_rate_hz: int = param(5, unit="Hz", lo=1, hi=1200,
+    vfr_hud_rate_hz: int = param(5, unit="Hz", lo=1, hi=1200, doc="VFR_HUD rate")
+    nav_cov_rate_hz: int = param(2, unit="Hz", lo=1, hi=1200,
                                  doc="LOCAL_POSITION_NED_COV rate (the navigation estimate and its covariance)")
-    estimator_status_rate_hz: int = param(5, unit="Hz", lo=1, hi=1200,
+    estimator_status_rate_hz: int = param(2, unit="Hz", lo=1, hi=1200,
                                           doc="ESTIMATOR_STATUS rate (the navigation estimate's accuracy)")
     marker_lock_lost_s: float = param(1.0, unit="s", lo=0.0, hi=60.0,
                                       doc="time without any detected marker after which STATUSTEXT reports the lock lost")

@@ -171,14 +171,14 @@ def test_streams_follow_the_control_ticks_and_close_sends_a_last_heartbeat(tmp_p
     beats = _types(path, "HEARTBEAT")
     assert [r.t_s for r in beats] == [0.0, 1.0, 2.0, pytest.approx(129 / 60.0)]
     assert [phase_for_custom_mode(r.msg.custom_mode) for r in beats] == [Phase.APPROACH] * 2 + [Phase.FLARE] * 2
-    assert len(_types(path, "ATTITUDE")) == len(range(0, 130, 3))
-    assert len(_types(path, "LOCAL_POSITION_NED_COV")) == len(range(0, 130, 12))
+    assert len(_types(path, "ATTITUDE")) == len(range(0, 130, 6))           # 10 Hz at 60 Hz ticks
+    assert len(_types(path, "LOCAL_POSITION_NED_COV")) == len(range(0, 130, 30))  # 2 Hz
 
 
 def test_rates_that_do_not_divide_the_control_rate_are_refused(tmp_path):
-    with pytest.raises(ParamError, match=r"telemetry.attitude_rate_hz: 20 Hz does not divide sim.control_rate_hz "
-                                         r"50 Hz; choose one of 1, 2, 5, 10, 25, 50"):
-        _writer(tmp_path, control_rate_hz=50)
+    with pytest.raises(ParamError, match=r"telemetry.attitude_rate_hz: 10 Hz does not divide sim.control_rate_hz "
+                                         r"24 Hz; choose one of 1, 2, 3, 4, 6, 8, 12, 24"):
+        _writer(tmp_path, control_rate_hz=24)
     proc = subprocess.run([sys.executable, "-m", "sim.cli", "run", "scenarios/nominal.toml", "--out",
                            str(tmp_path / "r"), "--set", "sim.control_rate_hz=24"], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
