@@ -53,6 +53,9 @@ def _check_rgb(value: tuple[float, ...], key: str) -> None:
 class SceneParams:
     """Appearance of the rendered runway scene (paint, pavement, terrain, sky, markings)."""
 
+    texture_seed: int = param(0, unit="", lo=0, hi=2**31 - 1,
+                              doc="seed of the procedural asphalt and grass textures: the runway's look, the same "
+                                  "in every run (so one renderer can serve many runs)")
     asphalt_rgb: tuple[float, ...] = param((0.36, 0.36, 0.37), unit="sRGB 0..1", lo=0.0, hi=1.0,
                                            doc="mean colour of the asphalt")
     asphalt_grain: float = param(0.12, unit="fraction", lo=0.0, hi=0.5,

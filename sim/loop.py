@@ -123,7 +123,9 @@ class Simulation:
     """The blocks of one run, wired in the order of the block diagram."""
 
     def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None,
-                 video: bool = False):
+                 video: bool = False, renderer_pool=None):
+        """``renderer_pool``: a :class:`sim.camera.pool.RendererPool` to take the camera renderer from (and
+        leave it open in) instead of building one for this run alone."""
         self.scenario = scenario
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
@@ -171,7 +173,9 @@ class Simulation:
                 raise ParamError(f"camera.rate_hz: {scenario.camera.rate_hz} Hz is not a divisor of the "
                                  f"{scenario.sim.control_rate_hz} Hz control rate; pick one that is")
             from sim.camera.renderer import CameraRenderer  # OpenGL is loaded only when a camera is flown
-            self.camera = CameraRenderer.from_scenario(scenario, rng=rng_camera)
+            self._own_camera = renderer_pool is None
+            self.camera = (CameraRenderer.from_scenario(scenario, rng=rng_camera) if renderer_pool is None
+                           else renderer_pool.get(scenario, rng=rng_camera))
             if video:
                 from sim.camera.video import VideoWriter, draw_time
                 self.video = VideoWriter(out_dir / "camera.mp4", fps=scenario.camera.rate_hz,
@@ -241,7 +245,7 @@ class Simulation:
             self.telemetry.close()
             if self.video is not None:
                 self.video.close()
-            if self.camera is not None:
+            if self.camera is not None and self._own_camera:
                 self.camera.close()
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)

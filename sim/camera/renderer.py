@@ -118,9 +118,12 @@ class CameraRenderer:
         self.params = camera
         self.imaging = imaging
         self.camera = PinholeCamera.from_params(camera)
-        self.geometry: SceneGeometry = build_scene_geometry(runway=runway, imaging=imaging, camera=camera, rng=rng)
-        self.pipeline = ImagingPipeline(imaging=imaging, camera=self.camera,
-                                        sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
+        self.runway = runway
+        # The scene's textures are the world's, seeded by imaging.scene.texture_seed; the run's generator
+        # only drives what changes from run to run (lens ghosts, sensor noise).
+        self.geometry: SceneGeometry = build_scene_geometry(
+            runway=runway, imaging=imaging, camera=camera, rng=np.random.default_rng(imaging.scene.texture_seed))
+        self.rebind(rng)
         pyrender = import_pyrender()
         self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.SKIP_CULL_FACES
         self._scene = pyrender.Scene(bg_color=[*imaging.scene.haze_rgb, 1.0], ambient_light=[0.0, 0.0, 0.0])
@@ -144,6 +147,15 @@ class CameraRenderer:
         if camera.antialiasing_samples == 1 and self.color_only_readback:
             self._renderer.render(self._scene, flags=self._flags)   # creates the framebuffers
             _disable_multisampling(self._renderer)
+
+    def rebind(self, rng: np.random.Generator) -> None:
+        """Start a new run on this renderer: the imaging conditions draw from ``rng`` from now on."""
+        self.pipeline = ImagingPipeline(imaging=self.imaging, camera=self.camera,
+                                        sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
+
+    def serves(self, scenario) -> bool:
+        """True when this renderer draws exactly ``scenario``'s camera, imaging and runway."""
+        return (scenario.camera, scenario.imaging, scenario.runway) == (self.params, self.imaging, self.runway)
 
     @classmethod
     def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":

@@ -57,11 +57,11 @@ class WallClockLimit(StopFlag):
         return self.signal_name is not None
 
 
-def fly_scenario(*, scenario, out_dir: Path, stop: StopFlag) -> dict:
-    """Fly one scenario headless and return its outcome.json summary."""
+def fly_scenario(*, scenario, out_dir: Path, stop: StopFlag, renderer_pool=None) -> dict:
+    """Fly one scenario headless and return its outcome.json summary (the camera from ``renderer_pool``)."""
     from sim.loop import Simulation, prepare_out_dir
 
-    sim = Simulation(scenario, out_dir=prepare_out_dir(out_dir))
+    sim = Simulation(scenario, out_dir=prepare_out_dir(out_dir), renderer_pool=renderer_pool)
     return sim.run(stop=stop).summary
 
 
@@ -108,6 +108,7 @@ class WorkerContext:
         self.spec = spec
         self.fly = _resolve(spec.fly)
         self.runs_flown = 0
+        self.renderer_pool = None   # built on the first run that flies a camera; one per worker process
 
     def run(self, task: RunTask) -> dict:
         """Fly one run and return its row; every exception becomes a failed row."""
@@ -123,7 +124,13 @@ class WorkerContext:
             scenario = load_scenario(self.spec.scenario_path, overrides=(*self.spec.base_overrides, *task.overrides),
                                      seed=task.seed)
             stop = WallClockLimit(deadline_s=deadline)
-            summary = self.fly(scenario=scenario, out_dir=out_dir, stop=stop)
+            if self.fly is fly_scenario:
+                if self.renderer_pool is None:
+                    from sim.camera.pool import RendererPool
+                    self.renderer_pool = RendererPool()
+                summary = self.fly(scenario=scenario, out_dir=out_dir, stop=stop, renderer_pool=self.renderer_pool)
+            else:
+                summary = self.fly(scenario=scenario, out_dir=out_dir, stop=stop)
             row.update(summary_row(summary))
             if stop.signal_name == "wall_time_limit":
                 row.update(outcome=FAILED_WALL_LIMIT, failed=True,
