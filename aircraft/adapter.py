@@ -256,6 +256,13 @@ class JSBSimAircraft:
         fdm["atmosphere/wind-east-fps"] = -wind.speed_mps * math.sin(frm) * MPS_TO_FPS
         fdm["atmosphere/wind-down-fps"] = 0.0
 
+    def set_steady_wind(self, *, north_mps: float, east_mps: float) -> None:
+        """Change the steady wind during the run (the velocity the air moves WITH, NED, m/s); gusts and
+        turbulence add to it as before.  Used by the wind-shear fault (sim/faults.py)."""
+        fdm = self.fdm
+        fdm["atmosphere/wind-north-fps"] = north_mps * MPS_TO_FPS
+        fdm["atmosphere/wind-east-fps"] = east_mps * MPS_TO_FPS
+
     def _turbulence(self, wind) -> None:
         fdm = self.fdm
         if wind.turbulence == "none":

@@ -23,6 +23,7 @@ from guidance.autoland import AutolandGuidance, Phase
 from guidance.navigation import TruthNavigation
 from guidance.vision_navigation import VisionNavigation
 from sim.clock import Clock
+from sim.faults import FaultInjector
 from sim.frames import R_body_to_level
 from sim.navstats import NavigationStats
 from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
@@ -111,7 +112,10 @@ class Simulation:
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
         # Independent streams for the blocks that draw random numbers, all from the run's one seed.
-        rng_aircraft, rng_camera, rng_sensors = self.rng.spawn(3)
+        rng_aircraft, rng_camera, rng_sensors, rng_faults = self.rng.spawn(4)  # faults: the 4th stream
+        on_vision = scenario.navigation.source == "vision"  # faults: hook (3 lines)
+        self.faults = FaultInjector(params=scenario.faults, rng=rng_faults, wind=scenario.wind,
+                                    camera_flown=scenario.camera.enabled or video or on_vision, sensors_flown=on_vision)
         self.clock = Clock(base_rate_hz=scenario.sim.rate_hz)
         self.control_period = self.clock.period_ticks(rate_hz=scenario.sim.control_rate_hz,
                                                       name="sim.control_rate_hz")
@@ -125,7 +129,7 @@ class Simulation:
         mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
         self.vision_nav = scenario.navigation.source == "vision"
         if self.vision_nav:
-            self.sensors = SensorSuite(params=scenario.sensors, clock=self.clock,
+            self.sensors = SensorSuite(params=self.faults.sensor_params(scenario.sensors), clock=self.clock,  # faults
                                        control_rate_hz=scenario.sim.control_rate_hz, rng=rng_sensors)
             self.navigation = VisionNavigation(sensors=scenario.sensors)
             att = scenario.sensors.attitude
@@ -182,6 +186,7 @@ class Simulation:
                 if self.camera is not None and tick % self.camera_period == 0:
                     frame = self.camera.render(state)
                     self.frames_rendered += 1
+                    frame = self.faults.camera_frame(frame, state=state)  # faults: hook
                 if self.vision_nav:
                     nav = self._vision_navigation(state=state, frame=frame, tick=tick)
                 else:
@@ -205,6 +210,7 @@ class Simulation:
                     ended_by = ("go_around" if guidance.phase is Phase.GO_AROUND
                                 else "stopped" if guidance.phase is Phase.STOPPED else "crashed")
                     break
+                self.faults.before_step(state=state, aircraft=aircraft)  # faults: hook
                 aircraft.step(self.control_period)
                 tick += self.control_period
         finally:
@@ -224,7 +230,7 @@ class Simulation:
 
     def _vision_navigation(self, *, state, frame, tick: int):
         """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth."""
-        readings = self.sensors.measure(state)
+        readings = self.faults.sensor_readings(self.sensors.measure(state))  # faults: hook
         if tick == 0:
             self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
         if readings.imu is not None:
@@ -314,6 +320,7 @@ class Simulation:
             "camera": {"frames": self.frames_rendered,
                        "video": "camera.mp4" if self.video is not None else None},
             "structure_contact": list(self.monitor.structure_contact_parts),
+            "faults": self.faults.summary(),  # faults: hook
             "log": {"steps": "steps", "rows": self.log.rows_written},
             "telemetry": self.telemetry.summary(),
             "scenario": scenario_dict(self.scenario),

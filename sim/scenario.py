@@ -14,6 +14,7 @@ from typing import Any
 
 from guidance.params import GuidanceParams
 from sim.camera_params import CameraParams, ImagingParams
+from sim.fault_params import FaultParams, validate_faults
 from sim.params import ParamError, build, group, param, to_dict
 from sim.sensor_params import SensorParams
 from sim.telemetry_params import TelemetryParams
@@ -105,6 +106,7 @@ class Scenario:
     guidance: GuidanceParams = group(GuidanceParams)
     sim: SimParams = group(SimParams)
     telemetry: TelemetryParams = group(TelemetryParams)
+    faults: FaultParams = group(FaultParams)
 
     def validate(self) -> None:
         if self.sim.rate_hz % self.sim.control_rate_hz:
@@ -116,6 +118,7 @@ class Scenario:
         if self.guidance.aim_point_m >= self.runway.length_m:
             raise ParamError(f"guidance.aim_point_m: {self.guidance.aim_point_m} m lies beyond the runway end "
                              f"(runway.length_m = {self.runway.length_m} m); aim inside the first third")
+        validate_faults(self)
 
 
 def _parse_value(text: str) -> Any:

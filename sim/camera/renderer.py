@@ -114,11 +114,13 @@ class CameraRenderer:
     Close it (or use it as a context manager) to free the OpenGL context.
     """
 
-    def __init__(self, *, camera: CameraParams, imaging: ImagingParams, runway, rng: np.random.Generator):
+    def __init__(self, *, camera: CameraParams, imaging: ImagingParams, runway, rng: np.random.Generator,
+                 faults=None):
         self.params = camera
         self.imaging = imaging
         self.camera = PinholeCamera.from_params(camera)
-        self.geometry: SceneGeometry = build_scene_geometry(runway=runway, imaging=imaging, camera=camera, rng=rng)
+        self.geometry: SceneGeometry = build_scene_geometry(runway=runway, imaging=imaging, camera=camera, rng=rng,
+                                                             faults=faults)
         self.pipeline = ImagingPipeline(imaging=imaging, camera=self.camera,
                                         sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
         pyrender = import_pyrender()
@@ -128,7 +130,8 @@ class CameraRenderer:
         self._meshes: dict[str, list] = {}
         for prim in self.geometry.static:
             mesh = _to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache)
-            layer = "occluders" if prim.name.startswith("occluder_") else prim.name
+            layer = ("occluders" if prim.name.startswith("occluder_")
+                     else "distractors" if prim.name.startswith("distractor_") else prim.name)
             self._meshes.setdefault(layer, []).append(mesh)
             self._scene.add(mesh)
         sky = pyrender.Mesh(primitives=[_to_pyrender_mesh(pyrender, p, {}, cache).primitives[0]
@@ -147,11 +150,12 @@ class CameraRenderer:
 
     @classmethod
     def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":
-        return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng)
+        return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng,
+                   faults=scenario.faults)
 
     @property
     def layers(self) -> tuple[str, ...]:
-        """Names of the scene's layers: terrain, pavement, markings, markers, occluders (if any), sky."""
+        """Names of the scene's layers: terrain, pavement, markings, markers, occluders and distractors (if any), sky."""
         return tuple(self._meshes)
 
     def set_layer_visible(self, layer: str, visible: bool) -> None:

@@ -350,8 +350,14 @@ def sky_primitives(*, scene: SceneParams, radius_m: float, sun_dir_runway: np.nd
 
 
 def build_scene_geometry(*, runway, imaging: ImagingParams, camera: CameraParams,
-                         rng: np.random.Generator) -> SceneGeometry:
-    """All static geometry of a scenario's runway scene, its textures and the occluders."""
+                         rng: np.random.Generator, faults=None) -> SceneGeometry:
+    """All static geometry of a scenario's runway scene, its textures and the occluders.
+
+    ``faults`` (a :class:`sim.fault_params.FaultParams`) adds the scene faults: false colour objects,
+    markers missing or moved in the drawing (``layout`` stays the surveyed one); see
+    ``sim/camera/fault_objects.py``.
+    """
+    from sim.camera.fault_objects import drawn_marker_xy_m, fault_object_arrays
     scene = imaging.scene
     layout = MarkerLayout.from_runway(runway)
     sun = sun_direction_runway(elevation_deg=imaging.sun_elevation_deg, azimuth_deg=imaging.sun_azimuth_deg,
@@ -368,9 +374,11 @@ def build_scene_geometry(*, runway, imaging: ImagingParams, camera: CameraParams
               z=Z_PAVEMENT_M, texture="asphalt", tile_m=asphalt_px * scene.texture_m_per_px),
     ]
     static.append(_merge("markings", runway_markings(runway=runway, scene=scene)))
-    static.append(_merge("markers", [disc(name=f"marker_{m.index}", center_runway_m=m.p_runway_m,
-                                          radius_m=m.diameter_m / 2.0, z=Z_MARKER_M, rgb=scene.marker_rgb(m.color))
-                                     for m in layout.markers]))
+    drawn = [(m, drawn_marker_xy_m(marker=m, faults=faults)) for m in layout.markers]  # faults: missing, moved
+    discs = [disc(name=f"marker_{m.index}", center_runway_m=xy, radius_m=m.diameter_m / 2.0, z=Z_MARKER_M,
+                  rgb=scene.marker_rgb(m.color)) for m, xy in drawn if xy is not None]
+    if discs:
+        static.append(_merge("markers", discs))
     occluders = []
     if imaging.occlusion > 0.0:
         for i in imaging.occluded_markers:
@@ -382,6 +390,10 @@ def build_scene_geometry(*, runway, imaging: ImagingParams, camera: CameraParams
             occluders.append(occ)
             static.append(box_primitive(occ=occ, rgb=imaging.occluder_rgb, sun_dir_runway=sun,
                                         ambient_fraction=scene.ambient_fraction))
+    if faults is not None:  # faults: false colour objects
+        for name, pos, idx, col in fault_object_arrays(faults=faults, ground_z_m=Z_TERRAIN_M, sun_dir_runway=sun,
+                                                       ambient_fraction=scene.ambient_fraction):
+            static.append(Primitive(name=name, positions_runway_m=pos, indices=idx, colors_srgb=col))
     sky = sky_primitives(scene=scene, radius_m=camera.far_m * SKY_RADIUS_FRACTION, sun_dir_runway=sun)
     return SceneGeometry(static=tuple(static), sky=tuple(sky), textures=textures, occluders=tuple(occluders),
                          sun_dir_runway=sun, layout=layout)
