@@ -12,7 +12,9 @@ on purpose with ``--update``.
 
 Envelope format (every key optional; units in the names)::
 
-    outcome = ["landed"]              # allowed outcomes
+    outcome = ["landed"]              # allowed outcomes; with "go_around" in it, a run that went around
+                                      # without touching down passes the touchdown, stop and navigation
+                                      # bounds below (they bound the landings only)
     touchdown_x_m = [30.0, 60.0]      # touchdown beyond the threshold, inclusive range
     touchdown_abs_y_max_m = 1.0       # |y| at touchdown
     sink_rate_max_mps = 1.2           # sink rate at touchdown
@@ -80,8 +82,10 @@ def check_envelope(summary: dict, env: dict) -> list[str]:
     if "outcome" in env and summary["outcome"] not in env["outcome"]:
         fails.append(f"outcome {summary['outcome']} not in {env['outcome']}")
     td = summary.get("touchdown")
+    # a go-around the envelope allows, flown before any touchdown, has no landing to bound
+    went_around = summary["outcome"] == "go_around" and "go_around" in env.get("outcome", ()) and td is None
     needs_td = [k for k in ("touchdown_x_m", "touchdown_abs_y_max_m", "sink_rate_max_mps") if k in env]
-    if needs_td and td is None:
+    if needs_td and td is None and not went_around:
         fails.append("no touchdown")
     if td is not None:
         if "touchdown_x_m" in env:
@@ -92,11 +96,11 @@ def check_envelope(summary: dict, env: dict) -> list[str]:
             fails.append(f"touchdown |y| {abs(td['y_m']):.2f} m > {env['touchdown_abs_y_max_m']}")
         if "sink_rate_max_mps" in env and td["sink_rate_mps"] > env["sink_rate_max_mps"]:
             fails.append(f"sink {td['sink_rate_mps']:.2f} m/s > {env['sink_rate_max_mps']}")
-    if "stop_x_max_m" in env:
+    if "stop_x_max_m" in env and not went_around:
         stop = summary.get("stop")
         if stop is None or stop["x_m"] > env["stop_x_max_m"]:
             fails.append(f"stop {None if stop is None else round(stop['x_m'], 2)} beyond {env['stop_x_max_m']} m")
-    if "nav_error_touchdown_max_m" in env:
+    if "nav_error_touchdown_max_m" in env and not went_around:
         err = (summary.get("navigation") or {}).get("error_at_touchdown_m")
         if err is None or err > env["nav_error_touchdown_max_m"]:
             fails.append(f"navigation error at touchdown {err} m > {env['nav_error_touchdown_max_m']}")
