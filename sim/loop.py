@@ -95,8 +95,25 @@ def prepare_out_dir(out_dir: Path) -> Path:
 
 def _write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)   # never leave a half-written file behind (disk full)
+        raise
+
+
+def _close_all(*closers) -> None:
+    """Call every closer even when one raises (a full disk fails the log; the telemetry still closes),
+    then raise the first error."""
+    first = None
+    for close in closers:
+        try:
+            close()
+        except Exception as exc:  # noqa: BLE001 - re-raised below, after the others have closed
+            first = first or exc
+    if first is not None:
+        raise first
 
 
 def _round(value: float, digits: int = 4) -> float:
@@ -214,12 +231,8 @@ class Simulation:
                 aircraft.step(self.control_period)
                 tick += self.control_period
         finally:
-            self.log.close()
-            self.telemetry.close()
-            if self.video is not None:
-                self.video.close()
-            if self.camera is not None:
-                self.camera.close()
+            _close_all(self.log.close, self.telemetry.close,
+                       *(c.close for c in (self.video, self.camera) if c is not None))
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)
         outcome = classify(monitor=self.monitor, ended_by=ended_by)
