@@ -35,6 +35,12 @@ def group(cls: type) -> Any:
                                                 "choices": None})
 
 
+def display_key(key: str) -> str:
+    """A key as it appears in a message: as it is, or quoted when it is empty or has unprintable characters
+    (a message stays one line)."""
+    return key if key and key.isprintable() else repr(key)
+
+
 def _type_name(tp: Any) -> str:
     origin = typing.get_origin(tp)
     if origin is tuple:
@@ -61,7 +67,11 @@ def _coerce(value: Any, tp: Any, key: str, meta: dict) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParamError(f"{key}: expected a number ({meta['unit'] or 'no unit'}), found {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond the float range (TOML integers have no size limit here)
+            raise ParamError(f"{key}: expected a finite number, found an integer of {len(str(abs(value)))} digits, "
+                             f"too large for a float") from None
         if not math.isfinite(value):
             raise ParamError(f"{key}: expected a finite number, found {value!r}")
         return value
@@ -92,7 +102,7 @@ def build(cls: type, data: dict, *, prefix: str = "") -> Any:
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
-        key = prefix + unknown[0]
+        key = display_key(prefix + unknown[0])
         allowed = ", ".join(sorted(known))
         raise ParamError(f"{key}: unknown key; allowed keys here are {allowed}")
     kwargs = {}
@@ -170,5 +180,5 @@ def replace_path(obj: Any, path: list[str], value: Any) -> Any:
     return dataclasses.replace(obj, **{head: replace_path(getattr(obj, head), rest, value)})
 
 
-__all__ = ["ParamError", "param", "group", "build", "check_defaults", "to_dict", "describe", "replace_path",
+__all__ = ["ParamError", "display_key", "param", "group", "build", "check_defaults", "to_dict", "describe", "replace_path",
            "dataclass", "MISSING"]

@@ -15,7 +15,7 @@ from typing import Any
 from guidance.params import GuidanceParams
 from sim.camera_params import CameraParams, ImagingParams
 from sim.fault_params import FaultParams, validate_faults
-from sim.params import ParamError, build, group, param, to_dict
+from sim.params import ParamError, build, display_key, group, param, to_dict
 from sim.sensor_params import SensorParams
 from sim.telemetry_params import TelemetryParams
 
@@ -142,7 +142,7 @@ def apply_override(data: dict, assignment: str) -> None:
     for part in parts[:-1]:
         child = node.setdefault(part, {})
         if not isinstance(child, dict):
-            raise ParamError(f"--set {key}: {part!r} is a value, not a table")
+            raise ParamError(f"--set {display_key(key)}: {part!r} is a value, not a table")
         node = child
     node[parts[-1]] = _parse_value(text.strip())
 
@@ -159,14 +159,17 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 def _read_scenario_file(path: Path, *, chain: tuple[Path, ...] = ()) -> dict:
-    if not path.is_file():
-        where = f" (named as base by {chain[-1]})" if chain else ""
-        raise ParamError(f"scenario file {str(path)!r} not found{where}; pass a TOML file such as "
-                         f"scenarios/nominal.toml")
-    if path.resolve() in chain:
-        raise ParamError(f"{path}: base files form a loop ({' -> '.join(str(p) for p in chain)}); remove one base")
+    where = f" (named as base by {chain[-1]})" if chain else ""
     try:
+        if not path.is_file():
+            raise ParamError(f"scenario file {str(path)!r} not found{where}; pass a TOML file such as "
+                             f"scenarios/nominal.toml")
+        if path.resolve() in chain:
+            raise ParamError(f"{path}: base files form a loop ({' -> '.join(str(p) for p in chain)}); remove one base")
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:  # a name too long, no permission, ...
+        raise ParamError(f"scenario file {str(path)!r}{where} cannot be read ({exc.strerror or exc}); "
+                         f"pass a readable TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParamError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
     except UnicodeDecodeError:
