@@ -132,10 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ParamError, AircraftError, OutputError, RenderError) as exc:
         print(f"autoland: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # a write failed during the run: disk full, output directory removed, ...
+    except OSError as exc:  # a file operation failed during the run: disk full, output directory removed, ...
         where = f" ({exc.filename})" if exc.filename else ""
-        print(f"autoland: error: writing the run's output failed: {exc.strerror or exc}{where}; free disk space "
-              f"or pass another --out (complete step-log parts already written stay readable)", file=sys.stderr)
+        print(f"autoland: error: a file could not be written or read: {exc.strerror or exc}{where}; free disk "
+              f"space or pass another --out (complete step-log parts already written stay readable)", file=sys.stderr)
         return 2
 
 

@@ -234,7 +234,8 @@ class WeatherFaults:
 
     def summary(self) -> dict:
         r = lambda v: None if v is None else round(v, 4)  # noqa: E731
-        return {"shear_entered_t_s": r(self.shear_entered_t_s), "shear_entered_height_m": r(self.shear_entered_height_m),
+        return {"shear_entered_t_s": r(self.shear_entered_t_s),
+                "shear_entered_height_m": r(self.shear_entered_height_m),
                 "flare_gust_t_s": r(self.gust_t_s), "flare_gust_wheel_height_m": r(self.gust_wheel_height_m)}
 
 

@@ -35,7 +35,8 @@ def _frame(t_s: float, *, value: int = 100, shape=(48, 64, 3)) -> CameraFrame:
     img = np.full(shape, value, np.uint8)
     img[..., 0] = np.arange(shape[1], dtype=np.uint8)[None, :] * 3      # some colour and structure
     img.flags.writeable = False
-    return CameraFrame(tick=int(round(t_s * 120)), t_s=t_s, image_rgb=img, p_cam_runway_m=frozen_array(np.zeros(3), (3,)),
+    return CameraFrame(tick=int(round(t_s * 120)), t_s=t_s, image_rgb=img,
+                       p_cam_runway_m=frozen_array(np.zeros(3), (3,)),
                        R_cam_to_runway=frozen_array(np.eye(3), (3, 3)))
 
 
@@ -295,6 +296,22 @@ EVIDENCE = {   # what each fault must have done in its run (a fault that silentl
     "marker_missing": lambda s, log: s["scenario"]["faults"]["missing_markers"] == [0],
     "marker_moved": lambda s, log: s["scenario"]["faults"]["moved_marker"] == 1,
 }
+
+
+def test_envelope_allowing_a_go_around_bounds_only_the_landings():
+    env = {"outcome": ["landed", "go_around"], "touchdown_x_m": [20.0, 75.0], "sink_rate_max_mps": 1.2,
+           "stop_x_max_m": 200.0}
+    around = {"outcome": "go_around", "touchdown": None, "stop": None}
+    assert check_envelope(around, env) == []
+    assert check_envelope(around, {**env, "outcome": ["landed"]}) == [
+        "outcome go_around not in ['landed']", "no touchdown", "stop None beyond 200.0 m"]
+    crashed = {"outcome": "crashed", "touchdown": None, "stop": None}
+    assert "outcome crashed not in ['landed', 'go_around']" in check_envelope(crashed, env)
+    hard = {"outcome": "landed", "touchdown": {"x_m": 40.0, "y_m": 0.0, "sink_rate_mps": 1.5}, "stop": {"x_m": 150.0}}
+    assert check_envelope(hard, env) == ["sink 1.50 m/s > 1.2"]
+    bounced_around = {"outcome": "go_around", "touchdown": {"x_m": 90.0, "y_m": 0.0, "sink_rate_mps": 0.5},
+                      "stop": None}
+    assert check_envelope(bounced_around, env)[0] == "touchdown x 90.00 m outside [20.0, 75.0]"
 
 
 def test_every_fault_scenario_has_an_envelope_allowing_a_go_around():

@@ -155,7 +155,8 @@ class CameraRenderer:
 
     @property
     def layers(self) -> tuple[str, ...]:
-        """Names of the scene's layers: terrain, pavement, markings, markers, occluders and distractors (if any), sky."""
+        """Names of the scene's layers: terrain, pavement, markings, markers, occluders and distractors (the
+        false objects of sim/camera/fault_objects.py; each if any), sky."""
         return tuple(self._meshes)
 
     def set_layer_visible(self, layer: str, visible: bool) -> None:
