@@ -20,7 +20,7 @@ Honesty rules kept here:
   carries the old capture time; a consumer that checks that capture times advance can reject it,
   and one that does not applies the same measurement a second time at its (old) epoch, which is
   exactly what such a fault does to a real pipeline.  ``summary()['camera']['stale_frames']``
-  counts these deliveries.
+  counts these deliveries.  (The estimator at present re-applies such fixes; see README, Faults.)
 * A black frame is a real new frame (true capture time) whose pixels read out zero.
 * Sensor faults change the measured values only; capture times stay the sensors' own.
 * Weather faults act on the physics (JSBSim's atmosphere), triggered by the TRUE state (the
