@@ -132,6 +132,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ParamError, AircraftError, OutputError, RenderError) as exc:
         print(f"autoland: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file operation failed during the run: disk full, output directory removed, ...
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"autoland: error: a file could not be written or read: {exc.strerror or exc}{where}; free disk "
+              f"space or pass another --out (complete step-log parts already written stay readable)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

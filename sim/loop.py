@@ -23,6 +23,7 @@ from guidance.autoland import AutolandGuidance, Phase
 from guidance.navigation import TruthNavigation
 from guidance.vision_navigation import VisionNavigation
 from sim.clock import Clock
+from sim.faults import FaultInjector
 from sim.frames import R_body_to_level
 from sim.navstats import NavigationStats
 from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
@@ -111,8 +112,25 @@ def prepare_out_dir(out_dir: Path) -> Path:
 
 def _write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)   # never leave a half-written file behind (disk full)
+        raise
+
+
+def _close_all(*closers) -> None:
+    """Call every closer even when one raises (a full disk fails the log; the telemetry still closes),
+    then raise the first error."""
+    first = None
+    for close in closers:
+        try:
+            close()
+        except Exception as exc:  # noqa: BLE001 - re-raised below, after the others have closed
+            first = first or exc
+    if first is not None:
+        raise first
 
 
 def _round(value: float, digits: int = 4) -> float:
@@ -130,7 +148,10 @@ class Simulation:
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
         # Independent streams for the blocks that draw random numbers, all from the run's one seed.
-        rng_aircraft, rng_camera, rng_sensors = self.rng.spawn(3)
+        rng_aircraft, rng_camera, rng_sensors, rng_faults = self.rng.spawn(4)  # faults: the 4th stream
+        on_vision = scenario.navigation.source == "vision"  # faults: hook (3 lines)
+        self.faults = FaultInjector(params=scenario.faults, rng=rng_faults, wind=scenario.wind,
+                                    camera_flown=scenario.camera.enabled or video or on_vision, sensors_flown=on_vision)
         self.clock = Clock(base_rate_hz=scenario.sim.rate_hz)
         self.control_period = self.clock.period_ticks(rate_hz=scenario.sim.control_rate_hz,
                                                       name="sim.control_rate_hz")
@@ -144,7 +165,7 @@ class Simulation:
         mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
         self.vision_nav = scenario.navigation.source == "vision"
         if self.vision_nav:
-            self.sensors = SensorSuite(params=scenario.sensors, clock=self.clock,
+            self.sensors = SensorSuite(params=self.faults.sensor_params(scenario.sensors), clock=self.clock,  # faults
                                        control_rate_hz=scenario.sim.control_rate_hz, rng=rng_sensors)
             self.navigation = VisionNavigation(sensors=scenario.sensors)
             att = scenario.sensors.attitude
@@ -167,6 +188,7 @@ class Simulation:
         self.monitor = LandingMonitor(limits=self.limits, wheel_half_track_m=float(np.max(np.abs(mains[:, 1]))))
         self.log = StepLog(out_dir / "steps")
         self.camera, self.camera_period, self.video = None, 0, None
+        self._own_camera = True
         if scenario.camera.enabled or video or self.vision_nav:
             self.camera_period = self.clock.period_ticks(rate_hz=scenario.camera.rate_hz, name="camera.rate_hz")
             if self.camera_period % self.control_period:
@@ -207,6 +229,7 @@ class Simulation:
                 if self.camera is not None and tick % self.camera_period == 0:
                     frame = self.camera.render(state)
                     self.frames_rendered += 1
+                    frame = self.faults.camera_frame(frame, state=state)  # faults: hook
                     lap("camera")
                 if self.vision_nav:
                     nav = self._vision_navigation(state=state, frame=frame, tick=tick, lap=lap)
@@ -237,16 +260,14 @@ class Simulation:
                     ended_by = ("go_around" if guidance.phase is Phase.GO_AROUND
                                 else "stopped" if guidance.phase is Phase.STOPPED else "crashed")
                     break
+                self.faults.before_step(state=state, aircraft=aircraft)  # faults: hook
                 aircraft.step(self.control_period)
                 tick += self.control_period
                 lap("aircraft")
         finally:
-            self.log.close()
-            self.telemetry.close()
-            if self.video is not None:
-                self.video.close()
-            if self.camera is not None and self._own_camera:
-                self.camera.close()
+            own_camera = self.camera if self._own_camera else None
+            _close_all(self.log.close, self.telemetry.close,
+                       *(c.close for c in (self.video, own_camera) if c is not None))
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)
         outcome = classify(monitor=self.monitor, ended_by=ended_by)
@@ -257,7 +278,7 @@ class Simulation:
 
     def _vision_navigation(self, *, state, frame, tick: int, lap):
         """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth."""
-        readings = self.sensors.measure(state)
+        readings = self.faults.sensor_readings(self.sensors.measure(state))  # faults: hook
         if tick == 0:
             self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
         if readings.imu is not None:
@@ -352,6 +373,7 @@ class Simulation:
             "camera": {"frames": self.frames_rendered,
                        "video": "camera.mp4" if self.video is not None else None},
             "structure_contact": list(self.monitor.structure_contact_parts),
+            "faults": self.faults.summary(),  # faults: hook
             "log": {"steps": "steps", "rows": self.log.rows_written},
             "telemetry": self.telemetry.summary(),
             "scenario": scenario_dict(self.scenario),

@@ -114,15 +114,18 @@ class CameraRenderer:
     Close it (or use it as a context manager) to free the OpenGL context.
     """
 
-    def __init__(self, *, camera: CameraParams, imaging: ImagingParams, runway, rng: np.random.Generator):
+    def __init__(self, *, camera: CameraParams, imaging: ImagingParams, runway, rng: np.random.Generator,
+                 faults=None):
         self.params = camera
         self.imaging = imaging
         self.camera = PinholeCamera.from_params(camera)
         self.runway = runway
+        self.faults = faults
         # The scene's textures are the world's, seeded by imaging.scene.texture_seed; the run's generator
         # only drives what changes from run to run (lens ghosts, sensor noise).
         self.geometry: SceneGeometry = build_scene_geometry(
-            runway=runway, imaging=imaging, camera=camera, rng=np.random.default_rng(imaging.scene.texture_seed))
+            runway=runway, imaging=imaging, camera=camera, rng=np.random.default_rng(imaging.scene.texture_seed),
+            faults=faults)
         self.rebind(rng)
         pyrender = import_pyrender()
         self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.SKIP_CULL_FACES
@@ -131,7 +134,8 @@ class CameraRenderer:
         self._meshes: dict[str, list] = {}
         for prim in self.geometry.static:
             mesh = _to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache)
-            layer = "occluders" if prim.name.startswith("occluder_") else prim.name
+            layer = ("occluders" if prim.name.startswith("occluder_")
+                     else "distractors" if prim.name.startswith("distractor_") else prim.name)
             self._meshes.setdefault(layer, []).append(mesh)
             self._scene.add(mesh)
         sky = pyrender.Mesh(primitives=[_to_pyrender_mesh(pyrender, p, {}, cache).primitives[0]
@@ -154,16 +158,19 @@ class CameraRenderer:
                                         sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
 
     def serves(self, scenario) -> bool:
-        """True when this renderer draws exactly ``scenario``'s camera, imaging and runway."""
-        return (scenario.camera, scenario.imaging, scenario.runway) == (self.params, self.imaging, self.runway)
+        """True when this renderer draws exactly ``scenario``'s camera, imaging, runway and scene faults."""
+        return ((scenario.camera, scenario.imaging, scenario.runway, scenario.faults)
+                == (self.params, self.imaging, self.runway, self.faults))
 
     @classmethod
     def from_scenario(cls, scenario, *, rng: np.random.Generator) -> "CameraRenderer":
-        return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng)
+        return cls(camera=scenario.camera, imaging=scenario.imaging, runway=scenario.runway, rng=rng,
+                   faults=scenario.faults)
 
     @property
     def layers(self) -> tuple[str, ...]:
-        """Names of the scene's layers: terrain, pavement, markings, markers, occluders (if any), sky."""
+        """Names of the scene's layers: terrain, pavement, markings, markers, occluders and distractors (the
+        false objects of sim/camera/fault_objects.py; each if any), sky."""
         return tuple(self._meshes)
 
     def set_layer_visible(self, layer: str, visible: bool) -> None:
