@@ -35,7 +35,7 @@ class CameraParams:
     mount_x_m: float = param(0.3, unit="m", lo=-5.0, hi=5.0, doc="camera position ahead of the CG, body x")
     mount_y_m: float = param(0.0, unit="m", lo=-5.0, hi=5.0, doc="camera position right of the CG, body y")
     mount_z_m: float = param(0.05, unit="m", lo=-5.0, hi=5.0, doc="camera position below the CG, body z")
-    antialiasing_samples: int = param(1, unit="", choices=(1, 4),
+    antialiasing_samples: int = param(4, unit="", choices=(1, 4),
                                       doc="samples per pixel: 1 (fast on the software rasteriser) or 4 (pyrender's MSAA)")
     rate_hz: int = param(20, unit="Hz", lo=1, hi=120, doc="frame rate; must divide the simulation base rate")
     enabled: bool = param(False, unit="", doc="render camera frames in the loop")

@@ -207,6 +207,7 @@ class Simulation:
         self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
         self._vision_result = None   # the latest frame's VisionResult
         self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
+        self._last_frame_t_s = -math.inf  # capture time of the latest frame vision processed
         self.timer = StageTimer()
         self._nav = None             # the latest NavEstimate
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
@@ -285,7 +286,10 @@ class Simulation:
             self._imu = readings.imu
         lap("sensors")
         fix = None
+        if frame is not None and frame.t_s <= self._last_frame_t_s:
+            frame = None   # a stale (frozen) frame carries no new information: never re-apply its fix
         if frame is not None:
+            self._last_frame_t_s = frame.t_s
             imu = self._imu
             euler = (imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad)
             self._R_measured = R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1], yaw_rad=euler[2])
