@@ -115,6 +115,7 @@ class _Measurement:
     z: np.ndarray         # (m, 1)
     R: np.ndarray         # (m, m)
     H: np.ndarray | None = None   # (m, DIM_X) for the linear pseudo-measurements ("ground", "zupt")
+    gated: bool = True            # False: always applied (a ZUPT is the one measurement a drifted filter needs)
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,6 +183,7 @@ class MarkerNavEstimator:
         self._airspeed: AirspeedSample | None = None
         self._weight_on_wheels = False
         self._still_since_s = math.nan   # start of the current stationary stretch of IMU samples
+        self._still_accel_mps2 = np.zeros(3)  # specific force at its start
         self._epochs: list[_Epoch] = []
         self.innovations: list[Innovation] = []
         self.rejections: list[Rejection] = []
@@ -349,7 +351,7 @@ class MarkerNavEstimator:
             ekf.x, ekf.P = e.x_prior.copy(), e.P_prior.copy()
             for old in e.measurements:
                 self._apply(old, gate=False)
-        accepted, nis = self._apply(m, gate=True)
+        accepted, nis = self._apply(m, gate=m.gated)
         rec = Innovation(t_s=m.t_s, sensor=m.sensor, nis=nis, dof=len(m.z), accepted=accepted,
                          delay_s=self.t_s - m.t_s)
         self.innovations.append(rec)
@@ -429,15 +431,21 @@ class MarkerNavEstimator:
         H[1, 5] = 1.0
         self._add(_Measurement(sensor="ground", t_s=imu.t_s, z=np.zeros((2, 1)),
                                R=np.diag([p.ground_lateral_sigma_mps ** 2, p.ground_vertical_sigma_mps ** 2]), H=H))
-        still = (float(np.max(np.abs(imu.omega_body_radps))) < p.zupt_gyro_max_radps
-                 and abs(float(np.linalg.norm(imu.accel_body_mps2)) - p.gravity_mps2) < p.zupt_accel_tolerance_mps2)
-        self._still_since_s = (self._still_since_s if math.isfinite(self._still_since_s) else imu.t_s) if still \
-            else math.nan
+        # Stationary: no rotation, and a specific force that stays put (within the tolerance of where the
+        # stationary stretch began).  Not |f| = g: an accelerometer bias would then hide every stop.
+        f = np.asarray(imu.accel_body_mps2, dtype=float)
+        still = float(np.max(np.abs(imu.omega_body_radps))) < p.zupt_gyro_max_radps
+        if still and math.isfinite(self._still_since_s):
+            still = float(np.max(np.abs(f - self._still_accel_mps2))) < p.zupt_accel_tolerance_mps2
+        if not still:
+            self._still_since_s = math.nan
+        elif not math.isfinite(self._still_since_s):
+            self._still_since_s, self._still_accel_mps2 = imu.t_s, f
         if still and imu.t_s - self._still_since_s >= p.zupt_window_s:
             Hz = np.zeros((3, DIM_X))
             Hz[:, V_] = np.eye(3)
             self._add(_Measurement(sensor="zupt", t_s=imu.t_s, z=np.zeros((3, 1)),
-                                   R=np.eye(3) * p.zupt_sigma_mps ** 2, H=Hz))
+                                   R=np.eye(3) * p.zupt_sigma_mps ** 2, H=Hz, gated=False))
 
     def estimate(self, *, t_s: float | None = None) -> NavEstimate:
         """The estimate at the filter time, or predicted ahead to a later ``t_s`` (the filter is not changed)."""

@@ -46,5 +46,5 @@ class EstimatorParams:
     zupt_gyro_max_radps: float = param(0.02, unit="rad/s", lo=0.0, hi=1.0,
                                        doc="stationary: every body rate below this over the window")
     zupt_accel_tolerance_mps2: float = param(0.15, unit="m/s^2", lo=0.0, hi=5.0,
-                                             doc="stationary: |specific force| within this of gravity over the window")
+                                             doc="stationary: every specific-force axis within this of its value at the window's start")
     zupt_sigma_mps: float = param(0.02, unit="m/s", lo=0.001, hi=1.0, doc="zero-velocity update: sigma per axis")
