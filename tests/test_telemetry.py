@@ -283,3 +283,25 @@ def test_the_tlog_depends_only_on_the_simulation(tmp_path):
     sc = load_scenario(ROOT / "scenarios" / "nominal.toml", overrides=("sim.max_time_s=4",))
     logs = [(run_scenario(sc, out_dir=tmp_path / f"r{i}").out_dir / TLOG_NAME).read_bytes() for i in range(2)]
     assert len(logs[0]) > 0 and logs[0] == logs[1]
+
+
+def test_vision_run_sends_landing_target_for_every_frame_with_markers(tmp_path):
+    """LANDING_TARGET comes from the loop's own detections: one per detected marker per processed frame."""
+    import pandas as pd
+    from sim.loop import run_scenario
+    from sim.scenario import load_scenario
+    from sim.telemetry import read_tlog
+
+    # 20 s of the vision approach at 320x240: enough frames with markers; the check is on counts and times.
+    sc = load_scenario(ROOT / "scenarios" / "vision" / "nominal.toml",
+                       overrides=("sim.max_time_s=20", "initial.distance_m=350", "initial.altitude_m=37"))
+    summary = run_scenario(sc, out_dir=tmp_path / "v").summary
+    steps = pd.read_parquet(tmp_path / "v" / "steps")
+    targets = [r for r in read_tlog(tmp_path / "v" / "telemetry.tlog") if r.msg.get_type() == "LANDING_TARGET"]
+    framed = steps[steps["detections"] > 0]
+    assert len(framed) > 50
+    assert len(targets) == int(framed["detections"].sum())
+    assert {round(r.t_s, 3) for r in targets} == {round(t, 3) for t in framed["t_s"]}
+    assert all(r.msg.frame == 12 for r in targets)          # MAV_FRAME_BODY_FRD
+    assert all(r.msg.distance > 0.0 for r in targets), sorted(r.msg.distance for r in targets)[:3]
+    assert summary["navigation"]["frames_with_detections"] == len(framed)
