@@ -20,6 +20,8 @@ Envelope format (every key optional; units in the names)::
     sink_rate_max_mps = 1.2           # sink rate at touchdown
     stop_x_max_m = 200.0              # where the rollout ended
     nav_error_touchdown_max_m = 1.0   # estimate's position error at touchdown (vision runs)
+    reference_exact = true            # false: a reference diff is reported, not failed (for runs that are
+                                      # not yet bit-reproducible between processes: the vision runs)
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ from pathlib import Path
 from sim.params import ParamError
 
 ENVELOPE_KEYS = ("outcome", "touchdown_x_m", "touchdown_abs_y_max_m", "sink_rate_max_mps", "stop_x_max_m",
-                 "nav_error_touchdown_max_m")
+                 "nav_error_touchdown_max_m", "reference_exact")
 VOLATILE_KEYS = ("wall_time_s",)
 FLOAT_TOLERANCE = 1e-6   # references are written rounded; compare numbers to this absolute tolerance
 
@@ -45,6 +47,7 @@ class CheckResult:
     outcome: str
     failures: list[str] = field(default_factory=list)
     reference: str = "same"      # same, differs, missing, updated
+    notes: list[str] = field(default_factory=list)
     summary: dict | None = None
 
 
@@ -157,7 +160,10 @@ def check_scenario(scenario: Path, *, update: bool = False, out_dir: Path | None
         if changes:
             result.reference = "differs"
             shown = "; ".join(changes[:5]) + (f"; and {len(changes) - 5} more" if len(changes) > 5 else "")
-            result.failures.append(f"differs from {ref.name}: {shown}")
+            if env.get("reference_exact", True):
+                result.failures.append(f"differs from {ref.name}: {shown}")
+            else:
+                result.notes.append(f"differs from {ref.name} (not exact for this scenario): {shown}")
     result.passed = not result.failures
     return result
 
@@ -174,4 +180,6 @@ def format_table(results: list[CheckResult]) -> str:
     for r in results:
         for f in r.failures:
             lines.append(f"{r.scenario}: {f}")
+        for n in r.notes:
+            lines.append(f"{r.scenario}: note: {n}")
     return "\n".join(lines)
