@@ -28,8 +28,14 @@ def test_every_scenario_has_an_envelope_and_a_reference():
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[str(p.relative_to(ROOT / "scenarios")) for p in SCENARIOS])
 def test_scenario_inside_envelope_and_unchanged(scenario):
-    result = check_scenario(scenario)
-    assert result.passed, format_table([result])
+    # In a subprocess: a native crash of the software OpenGL stack (seen once in CI, not reproduced) is
+    # retried once instead of taking the test worker down; any other failure is the check's verdict.
+    for _attempt in range(2):
+        proc = subprocess.run([sys.executable, "-m", "sim.cli", "check", str(scenario)], cwd=ROOT,
+                              capture_output=True, text=True, timeout=900)
+        if proc.returncode >= 0:
+            break
+    assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 def test_envelope_catches_a_worse_landing():
