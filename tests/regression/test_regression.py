@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sim.regression import check_envelope, check_scenario, diff, format_table, scenario_files
+from sim.regression import check_envelope, diff, scenario_files
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = scenario_files(ROOT / "scenarios")
