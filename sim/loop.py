@@ -21,7 +21,6 @@ import numpy as np
 from aircraft.adapter import JSBSimAircraft
 from guidance.autoland import AutolandGuidance, Phase
 from guidance.navigation import TruthNavigation
-from guidance.vision_navigation import VisionNavigation
 from sim.clock import Clock
 from sim.faults import FaultInjector
 from sim.frames import R_body_to_level
@@ -165,6 +164,9 @@ class Simulation:
         mains = gear[gear[:, 0] <= np.median(gear[:, 0])] if len(gear) > 2 else gear
         self.vision_nav = scenario.navigation.source == "vision"
         if self.vision_nav:
+            # Imported here: the estimator's filterpy pulls in scipy.stats, 0.65 s of start-up that a run on
+            # truth navigation (and every sweep worker flying one) does not need.
+            from guidance.vision_navigation import VisionNavigation
             self.sensors = SensorSuite(params=self.faults.sensor_params(scenario.sensors), clock=self.clock,  # faults
                                        control_rate_hz=scenario.sim.control_rate_hz, rng=rng_sensors)
             self.navigation = VisionNavigation(sensors=scenario.sensors)
