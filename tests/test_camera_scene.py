@@ -193,3 +193,22 @@ def test_camera_missing_opengl_names_the_packages(monkeypatch):
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
     with pytest.raises(gl.RenderError, match="libegl1 libegl-mesa0 libgl1-mesa-dri.*libosmesa6"):
         gl.select_platform()
+
+
+def test_camera_draw_order_is_the_layer_order_not_the_set_order():
+    # pyrender sorts opaque meshes by their node's distance, which ties for our static meshes; the order
+    # then came from a set of nodes hashed by address and changed between processes (and images with it).
+    from sim.camera.renderer import DRAW_ORDER
+
+    sc = scenario_with("imaging.occlusion=0.4", "faults.objects=['red_car', 'blue_tarpaulin']", width=64, height=48)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r:
+        inner = r._renderer._renderer
+        for _ in range(3):   # rebuild the set: a different iteration order, the same draw order
+            r._scene._mesh_nodes = set(reversed(list(r._scene._mesh_nodes)))
+            names = [n.mesh.name for n in inner._sorted_mesh_nodes(r._scene)]
+            assert names[-1] == "sky"
+            layers = ["occluders" if n.startswith("occluder_") else "distractors" if n.startswith("distractor_")
+                      else n for n in names]
+            ranks = [DRAW_ORDER.index(layer) for layer in layers]
+            assert ranks == sorted(ranks) and {"occluders", "distractors", "markers", "pavement"} <= set(layers)
+            assert [n for n in names if n.startswith("occluder_")] == [f"occluder_{i}" for i in range(4)]

@@ -9,6 +9,15 @@ colour-only flag and always reads and linearises the depth buffer, which costs
 more than the rasterisation itself on Mesa's software rasteriser, so
 :func:`_install_color_only_readback` replaces that one read-back method on our
 renderer instance (nothing in site-packages is edited).
+
+Draw order is fixed here too.  pyrender 0.1.45 draws opaque meshes sorted by the
+distance of their node's origin from the camera, and our static meshes all sit at
+the origin, so the order falls back to the iteration order of the scene's Python
+set of nodes: hashed by object address, it changed from process to process, and
+where depths tie (the pavement, its paint and the markers are centimetres apart)
+so did the image.  :func:`_install_draw_order` makes it the layer order of
+``DRAW_ORDER``: upper surfaces first, so that a quantised depth tie keeps the
+upper one (pyrender's depth test is GL_LESS), the sky last.
 """
 from __future__ import annotations
 
@@ -40,6 +49,26 @@ def _read_color_only(self, scene, flags):
     buf = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
     color = np.frombuffer(buf, dtype=np.uint8).reshape((height, width, 3))
     return np.ascontiguousarray(color[::-1]), None
+
+
+# Layers from the top down: occluders and false objects stand on the runway, markers lie on the paint, the
+# paint on the pavement, the pavement on the terrain; the sky dome is drawn behind everything, last.
+DRAW_ORDER = ("distractors", "occluders", "markers", "markings", "pavement", "terrain", "sky")
+
+
+def _install_draw_order(offscreen, nodes_in_order: list) -> None:
+    """Make this renderer draw ``nodes_in_order`` (visible or not) in that order, opaque before transparent.
+
+    Replaces pyrender.Renderer._sorted_mesh_nodes on our instance; nodes added to the scene later and not in
+    the list are drawn after them, by name, never in set order.
+    """
+    rank = {node: i for i, node in enumerate(nodes_in_order)}
+
+    def _sorted_mesh_nodes(_self, scene):
+        nodes = sorted(scene.mesh_nodes, key=lambda n: (rank.get(n, len(rank)), str(n.name), str(n.mesh.name)))
+        return [n for n in nodes if not n.mesh.is_transparent] + [n for n in nodes if n.mesh.is_transparent]
+
+    offscreen._renderer._sorted_mesh_nodes = types.MethodType(_sorted_mesh_nodes, offscreen._renderer)
 
 
 def _install_color_only_readback(offscreen) -> bool:
@@ -132,22 +161,30 @@ class CameraRenderer:
         self._scene = pyrender.Scene(bg_color=[*imaging.scene.haze_rgb, 1.0], ambient_light=[0.0, 0.0, 0.0])
         cache: dict = {}
         self._meshes: dict[str, list] = {}
+        nodes: dict[str, list] = {}
         for prim in self.geometry.static:
             mesh = _to_pyrender_mesh(pyrender, prim, self.geometry.textures, cache)
             layer = ("occluders" if prim.name.startswith("occluder_")
                      else "distractors" if prim.name.startswith("distractor_") else prim.name)
             self._meshes.setdefault(layer, []).append(mesh)
-            self._scene.add(mesh)
+            nodes.setdefault(layer, []).append(self._scene.add(mesh))
         sky = pyrender.Mesh(primitives=[_to_pyrender_mesh(pyrender, p, {}, cache).primitives[0]
                                         for p in self.geometry.sky], name="sky")
         self._sky_node = self._scene.add(sky, pose=np.eye(4))
         self._meshes["sky"] = [sky]
+        nodes["sky"] = [self._sky_node]
+        unranked = [layer for layer in nodes if layer not in DRAW_ORDER]
+        if unranked:
+            raise RenderError(f"scene layers {unranked} have no place in DRAW_ORDER (sim/camera/renderer.py); "
+                              f"add them there")
+        draw_order = [n for layer in DRAW_ORDER for n in nodes.get(layer, [])]
         K = self.camera.K
         cam = pyrender.IntrinsicsCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], znear=camera.near_m,
                                         zfar=camera.far_m)
         self._cam_node = self._scene.add(cam, pose=np.eye(4))
         self._renderer = make_offscreen_renderer(width_px=camera.width, height_px=camera.height)
         self.color_only_readback = _install_color_only_readback(self._renderer)
+        _install_draw_order(self._renderer, draw_order)
         if camera.antialiasing_samples == 1 and self.color_only_readback:
             self._renderer.render(self._scene, flags=self._flags)   # creates the framebuffers
             _disable_multisampling(self._renderer)
