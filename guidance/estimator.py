@@ -421,8 +421,11 @@ class MarkerNavEstimator:
         Non-holonomic: the velocity across the heading and the vertical velocity are zero,
         ``[-sin psi, cos psi, 0] v = 0`` and ``v_z = 0``: the rollout's dead reckoning cannot drift
         sideways once the markers are behind.  Zero-velocity update (ZUPT): when every body rate
-        and the specific-force magnitude have looked stationary for ``zupt_window_s``,
-        ``v = 0``: a standing aircraft's velocity estimate does not wander off with the bias.
+        and the specific-force magnitude have looked stationary for ``zupt_window_s`` and the
+        estimated ground speed is below ``zupt_speed_max_mps``, ``v = 0``: a standing aircraft's
+        velocity estimate does not wander off with the bias.  The speed condition is what tells a
+        stop from a smooth rollout at constant deceleration, whose IMU samples look just as still
+        (without it the estimate froze mid-rollout and ran 50 m behind the aircraft).
         """
         p = self.params
         psi = imu.yaw_runway_rad
@@ -441,7 +444,8 @@ class MarkerNavEstimator:
             self._still_since_s = math.nan
         elif not math.isfinite(self._still_since_s):
             self._still_since_s, self._still_accel_mps2 = imu.t_s, f
-        if still and imu.t_s - self._still_since_s >= p.zupt_window_s:
+        if (still and imu.t_s - self._still_since_s >= p.zupt_window_s
+                and math.hypot(self.ekf.x[3, 0], self.ekf.x[4, 0]) < p.zupt_speed_max_mps):
             Hz = np.zeros((3, DIM_X))
             Hz[:, V_] = np.eye(3)
             self._add(_Measurement(sensor="zupt", t_s=imu.t_s, z=np.zeros((3, 1)),

@@ -55,7 +55,8 @@ def _fly(sensors_override=None):
         aircraft.apply(guidance.update(truth.update(state)))
         e = np.asarray(nav.p_runway_m) - state.p_runway_m
         P = np.asarray(nav.cov_p_runway_m2)
-        rows.append((state.alt_agl_m, state.any_weight_on_wheels, e, P, float(e @ np.linalg.solve(P, e))))
+        rows.append((state.alt_agl_m, state.any_weight_on_wheels, e, P, float(e @ np.linalg.solve(P, e)),
+                     state.t_s, float(np.hypot(*state.v_runway_mps[:2]))))
         if guidance.finished or state.structure_contact:
             break
         aircraft.step(period)
@@ -67,9 +68,6 @@ def _at_height(rows, h_m):
     return next(row for row in rows if row[0] <= h_m)
 
 
-@pytest.mark.xfail(strict=True, reason="since the ground constraints (non-holonomic, ZUPT) went into the "
-                   "estimator, the NEES of this test grows to ~7000 late in the approach; the same test passes "
-                   "with the estimator before that change (5c610af~1): a consistency regression to find")
 @pytest.mark.parametrize("mode", ["gps", "gps_denied"])
 def test_estimate_along_a_real_landing(mode):
     override = None if mode == "gps" else (lambda s: replace(s, gps=replace(s.gps, denied=True)))
@@ -104,3 +102,9 @@ def test_estimate_along_a_real_landing(mode):
     lo, hi = chi2.ppf([0.025, 0.975], 3 * len(vision)) / len(vision)
     assert lo <= vision.mean() <= hi
     assert sum(r.sensor == "vision" for r in est.rejections) <= 2
+    # The rollout: the estimate keeps up with the aircraft to the stop (a zero-velocity update taken for a
+    # smooth deceleration once froze it mid-rollout), and the zero-velocity updates come only at the stop.
+    assert max(np.linalg.norm(row[2][:2]) for row in rows[n_air:]) < 1.0
+    speed_at = {round(row[5], 6): row[6] for row in rows}
+    zupt = [i.t_s for i in est.innovations if i.sensor == "zupt"]
+    assert zupt and max(speed_at[round(t, 6)] for t in zupt) < 0.5
