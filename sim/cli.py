@@ -23,6 +23,7 @@ from aircraft.adapter import AircraftError
 from sim.camera.gl import RenderError
 from sim.loop import OutputError
 from sim.params import ParamError, describe
+from sim.regression import CheckInterrupted
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -101,7 +102,14 @@ def _cmd_check(args) -> int:
     paths = args.scenarios or scenario_files(Path("scenarios"))
     if not paths:
         raise ParamError("no scenario files given and none under scenarios/; pass SCENARIO files")
-    results = [check_scenario(p, update=args.update) for p in paths]
+    results = []
+    try:
+        for p in paths:
+            results.append(check_scenario(p, update=args.update))
+    except CheckInterrupted:
+        if results:
+            print(format_table(results))
+        raise
     print(format_table(results))
     failed = sum(not r.passed for r in results)
     print(f"{len(results) - failed} passed, {failed} failed")
@@ -129,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "check":
             return _cmd_check(args)
         return _cmd_describe(args)
-    except (ParamError, AircraftError, OutputError, RenderError) as exc:
+    except (ParamError, AircraftError, OutputError, RenderError, CheckInterrupted) as exc:
         print(f"autoland: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file operation failed during the run: disk full, output directory removed, ...

@@ -20,8 +20,8 @@ Envelope format (every key optional; units in the names)::
     sink_rate_max_mps = 1.2           # sink rate at touchdown
     stop_x_max_m = 200.0              # where the rollout ended
     nav_error_touchdown_max_m = 1.0   # estimate's position error at touchdown (vision runs)
-    reference_exact = true            # false: a reference diff is reported, not failed (for runs that are
-                                      # not yet bit-reproducible between processes: the vision runs)
+    reference_exact = true            # false: a reference diff is reported, not failed (for a scenario of
+                                      # your own that is not bit-reproducible; every shipped one is)
 """
 from __future__ import annotations
 
@@ -38,6 +38,10 @@ ENVELOPE_KEYS = ("outcome", "touchdown_x_m", "touchdown_abs_y_max_m", "sink_rate
                  "nav_error_touchdown_max_m", "reference_exact")
 VOLATILE_KEYS = ("wall_time_s",)
 FLOAT_TOLERANCE = 1e-6   # references are written rounded; compare numbers to this absolute tolerance
+
+
+class CheckInterrupted(RuntimeError):
+    """SIGINT or SIGTERM ended a check's run: the check stops, and no reference is written from that run."""
 
 
 @dataclass
@@ -145,6 +149,9 @@ def check_scenario(scenario: Path, *, update: bool = False, out_dir: Path | None
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = out_dir if out_dir is not None else Path(tmp) / "run"
         summary = run_scenario(sc, out_dir=run_dir).summary
+    if summary.get("aborted_by"):
+        raise CheckInterrupted(f"{summary['aborted_by']} stopped the check during {scenario}; its reference and "
+                               f"those of the scenarios after it are unchanged: run the check again")
     result = CheckResult(scenario=scenario, passed=True, outcome=summary["outcome"], summary=summary)
     result.failures = check_envelope(summary, env)
     ref = reference_path(scenario)

@@ -6,8 +6,11 @@ The camera scenarios render every frame at the scenario's resolution: their chec
 landing, but the renderer runs because a regression in it must show up too.
 """
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -48,15 +51,26 @@ def test_envelope_catches_a_worse_landing():
     assert diff({"a": 1.0, "b": [1, 2]}, {"a": 1.00000001, "b": [1, 3]}) == ["b[1]: 2 -> 3"]
 
 
-def _run_in_subprocess(out: Path) -> None:
-    subprocess.run([sys.executable, "-m", "sim.cli", "run", "scenarios/gusty.toml", "--out", str(out)], cwd=ROOT,
-                   check=True, capture_output=True, timeout=300)
+def _fly_concurrently(scenario: str, outs: list[Path]) -> None:
+    """Fly ``scenario`` once per directory, in as many processes at once, each with its own string-hash seed.
+
+    At once and with different hash seeds on purpose: a draw order that followed the address-hashed
+    iteration of pyrender's node set made camera runs differ only between processes (fixed in
+    sim/camera/renderer.py); one process after the other, on a quiet machine, it often did not show."""
+    procs = [subprocess.Popen([sys.executable, "-m", "sim.cli", "run", scenario, "--out", str(out)], cwd=ROOT,
+                              env={**os.environ, "PYTHONHASHSEED": str(k + 1)}, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for k, out in enumerate(outs)]
+    for proc in procs:
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err
 
 
-def test_byte_identical_outcome_and_step_log_across_processes(tmp_path):
+# gusty: truth navigation through turbulence; occluded_dim: the camera, the detector and the estimator,
+# with occluders (the case that differed between processes), at the scenario's own resolution.
+@pytest.mark.parametrize("scenario", ["scenarios/gusty.toml", "scenarios/vision/occluded_dim.toml"])
+def test_byte_identical_outcome_and_step_log_across_processes(tmp_path, scenario):
     a, b = tmp_path / "a", tmp_path / "b"
-    _run_in_subprocess(a)
-    _run_in_subprocess(b)
+    _fly_concurrently(scenario, [a, b])
     ja, jb = (json.loads((d / "outcome.json").read_text()) for d in (a, b))
     ja.pop("wall_time_s"), jb.pop("wall_time_s")
     assert ja == jb
@@ -82,3 +96,28 @@ def test_check_cli_prints_a_table_and_fails_on_a_worse_envelope(tmp_path):
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout
     assert "PASS" in proc.stdout and "same" in proc.stdout
+
+
+def test_check_stopped_by_sigterm_exits_2_and_writes_no_reference(tmp_path):
+    # A long approach (15 km out), so that the signal surely lands inside the run.
+    scen = tmp_path / "long.toml"
+    scen.write_text((ROOT / "scenarios" / "nominal.toml").read_text()
+                    .replace("distance_m = 600.0", "distance_m = 15000.0")
+                    .replace("altitude_m = 60.0", "altitude_m = 1500.0"))
+    (tmp_path / "long.envelope.toml").write_text("outcome = ['landed']\n")
+    ref = tmp_path / "long.reference.json"
+    ref.write_text('{"outcome": "landed"}\n')
+    runs = tmp_path / "tmp"
+    runs.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "check", str(scen), "--update"], cwd=ROOT,
+                            env={**os.environ, "TMPDIR": str(runs)}, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 120
+    while not list(runs.glob("*/run/steps")):   # the check's run has started (its step log exists)
+        assert time.time() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert stderr.count("\n") == 1 and "SIGTERM stopped the check" in stderr
+    assert ref.read_text() == '{"outcome": "landed"}\n'
