@@ -420,12 +420,16 @@ class MarkerNavEstimator:
 
         Non-holonomic: the velocity across the heading and the vertical velocity are zero,
         ``[-sin psi, cos psi, 0] v = 0`` and ``v_z = 0``: the rollout's dead reckoning cannot drift
-        sideways once the markers are behind.  Zero-velocity update (ZUPT): when every body rate
-        and the specific-force magnitude have looked stationary for ``zupt_window_s`` and the
-        estimated ground speed is below ``zupt_speed_max_mps``, ``v = 0``: a standing aircraft's
-        velocity estimate does not wander off with the bias.  The speed condition is what tells a
-        stop from a smooth rollout at constant deceleration, whose IMU samples look just as still
-        (without it the estimate froze mid-rollout and ran 50 m behind the aircraft).
+        sideways once the markers are behind.  Zero-velocity update (ZUPT), ``v = 0``, so that a
+        standing aircraft's velocity estimate does not wander off with the bias, when
+
+        * every body rate and specific-force axis has looked steady for ``zupt_window_s``;
+        * the bias-corrected specific force is what gravity alone gives at the measured attitude,
+          ``|f - b_a - R_level_to_body (0, 0, -g)| < zupt_rest_tolerance_mps2`` per axis: a smooth
+          rollout at constant deceleration looks just as steady to the IMU (taking it for a stop
+          froze the estimate mid-rollout, 50 m behind the aircraft);
+        * the estimated ground speed is below ``zupt_speed_max_mps`` (the gentle deceleration of
+          a fast rollout is not mistaken for a tilt).
         """
         p = self.params
         psi = imu.yaw_runway_rad
@@ -445,11 +449,19 @@ class MarkerNavEstimator:
         elif not math.isfinite(self._still_since_s):
             self._still_since_s, self._still_accel_mps2 = imu.t_s, f
         if (still and imu.t_s - self._still_since_s >= p.zupt_window_s
-                and math.hypot(self.ekf.x[3, 0], self.ekf.x[4, 0]) < p.zupt_speed_max_mps):
+                and math.hypot(self.ekf.x[3, 0], self.ekf.x[4, 0]) < p.zupt_speed_max_mps
+                and self._at_rest(imu=imu, f=f)):
             Hz = np.zeros((3, DIM_X))
             Hz[:, V_] = np.eye(3)
             self._add(_Measurement(sensor="zupt", t_s=imu.t_s, z=np.zeros((3, 1)),
                                    R=np.eye(3) * p.zupt_sigma_mps ** 2, H=Hz, gated=False))
+
+    def _at_rest(self, *, imu: ImuSample, f: np.ndarray) -> bool:
+        """The bias-corrected specific force equals gravity's reaction at the measured attitude (per axis)."""
+        R_b2l = R_body_to_level(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=0.0)
+        f_rest = R_b2l.T @ np.array([0.0, 0.0, -self.params.gravity_mps2])
+        residual = f - self.ekf.x[BA_, 0] - f_rest
+        return float(np.max(np.abs(residual))) < self.params.zupt_rest_tolerance_mps2
 
     def estimate(self, *, t_s: float | None = None) -> NavEstimate:
         """The estimate at the filter time, or predicted ahead to a later ``t_s`` (the filter is not changed)."""

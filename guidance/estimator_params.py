@@ -47,7 +47,9 @@ class EstimatorParams:
                                        doc="stationary: every body rate below this over the window")
     zupt_accel_tolerance_mps2: float = param(0.15, unit="m/s^2", lo=0.0, hi=5.0,
                                              doc="stationary: every specific-force axis within this of its value at the window's start")
-    zupt_speed_max_mps: float = param(0.3, unit="m/s", lo=0.0, hi=10.0,
-                                      doc="zero-velocity update only while the estimated ground speed is below this "
-                                          "(a rollout at constant deceleration looks as still to the IMU)")
+    zupt_speed_max_mps: float = param(3.0, unit="m/s", lo=0.0, hi=30.0,
+                                      doc="zero-velocity update only while the estimated ground speed is below this")
+    zupt_rest_tolerance_mps2: float = param(0.5, unit="m/s^2", lo=0.01, hi=5.0,
+                                            doc="zero-velocity update only while the bias-corrected specific force is "
+                                                "gravity's at the measured attitude to this, per axis (braking is not)")
     zupt_sigma_mps: float = param(0.02, unit="m/s", lo=0.001, hi=1.0, doc="zero-velocity update: sigma per axis")

@@ -8,7 +8,7 @@ from scipy.stats import chi2
 
 from guidance.estimator import EstimatorError, MarkerNavEstimator
 from guidance.estimator_params import EstimatorParams
-from tests.nav_helpers import CONTROL_HZ, glide_truth, matched_params, run_filter
+from tests.nav_helpers import CONTROL_HZ, glide_truth, make_state, matched_params, run_filter
 from sim.params import check_defaults, describe
 from sim.sensors import PositionPrior, SyntheticVisionFix
 
@@ -188,3 +188,34 @@ def test_initialise_needs_samples_of_one_tick():
     with pytest.raises(EstimatorError, match="same tick"):
         est.initialise(prior=prior, imu=imu, airspeed=run.estimator._airspeed)
     assert math.isfinite(run.nees[-1])
+
+
+def _braking_then_standing(*, v0_mps=8.0, decel_mps2=2.0, stand_s=8.0):
+    """On the wheels: a steady braked deceleration to a stop, then standing (one state per control tick)."""
+    dt = 1.0 / CONTROL_HZ
+    p, v = np.array([300.0, 0.0, 0.0]), np.array([v0_mps, 0.0, 0.0])
+    states = []
+    n_brake = int(round(v0_mps / decel_mps2 * CONTROL_HZ))
+    for k in range(n_brake + int(stand_s * CONTROL_HZ)):
+        a = np.array([-decel_mps2, 0.0, 0.0]) if k < n_brake else np.zeros(3)
+        states.append(make_state(tick=2 * k, p=p.copy(), v=v.copy(), a=a, wind=np.zeros(3),
+                                 gravity_mps2=PARAMS.gravity_mps2, alpha_rad=0.0, on_ground=True))
+        p = p + v * dt + 0.5 * a * dt ** 2
+        v = v + a * dt
+    return states
+
+
+def test_zero_velocity_update_at_a_stop_and_never_while_braking():
+    # Braking at a steady 2 m/s^2 looks as steady to the IMU as standing; only the specific force's
+    # direction (gravity alone at the measured attitude, or not) tells them apart.
+    states = _braking_then_standing()
+    run = run_filter(states=states, sensors=_denied(error_m=0.0), params=PARAMS, seed=3, vision=False)
+    est = run.estimator
+    speed_at = {round(s.t_s, 6): float(np.linalg.norm(s.v_runway_mps)) for s in states}
+    zupt = [i for i in est.innovations if i.sensor == "zupt"]
+    assert zupt, "a standing aircraft got no zero-velocity update"
+    assert max(speed_at[round(i.t_s, 6)] for i in zupt) < 1e-9
+    t_stop = min(t for t, s in speed_at.items() if s < 1e-9)
+    assert min(i.t_s for i in zupt) < t_stop + 1.0     # within the stationarity window and a little
+    final = est.estimate()
+    assert float(np.linalg.norm(final.v_runway_mps)) < 0.05

@@ -103,8 +103,7 @@ def test_estimate_along_a_real_landing(mode):
     assert lo <= vision.mean() <= hi
     assert sum(r.sensor == "vision" for r in est.rejections) <= 2
     # The rollout: the estimate keeps up with the aircraft to the stop (a zero-velocity update taken for a
-    # smooth deceleration once froze it mid-rollout), and the zero-velocity updates come only at the stop.
-    assert max(np.linalg.norm(row[2][:2]) for row in rows[n_air:]) < 1.0
+    # steady braked deceleration once froze it mid-rollout); no zero-velocity update while it moves.
+    assert max(np.linalg.norm(row[2][:2]) for row in rows[n_air:]) < 0.5
     speed_at = {round(row[5], 6): row[6] for row in rows}
-    zupt = [i.t_s for i in est.innovations if i.sensor == "zupt"]
-    assert zupt and max(speed_at[round(t, 6)] for t in zupt) < 0.5
+    assert all(speed_at[round(i.t_s, 6)] < 0.05 for i in est.innovations if i.sensor == "zupt")
