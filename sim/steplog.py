@@ -32,14 +32,16 @@ def _dtype_of(value) -> np.dtype:
 
 
 class StepLog:
-    """Rows go into preallocated numpy columns (one assignment per value); a full part becomes a Parquet file."""
+    """Rows are kept as tuples (one per step, the columns fixed by the first row); a full part becomes a Parquet
+    file, each column typed from its first row's value."""
 
     def __init__(self, directory: Path, *, part_rows: int = 600):
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=False)
         self.part_rows = part_rows
-        self._columns: dict[str, np.ndarray] = {}
-        self._n = 0
+        self._names: tuple[str, ...] = ()
+        self._dtypes: tuple[np.dtype, ...] = ()
+        self._rows: list[tuple] = []
         self._part = 0
         self.rows_written = 0
         self.failed: OSError | None = None
@@ -47,22 +49,24 @@ class StepLog:
     def append(self, row: dict) -> None:
         if self.failed is not None:
             return
-        if not self._columns:
-            self._columns = {k: np.empty(self.part_rows, dtype=_dtype_of(v)) for k, v in row.items()}
-        n = self._n
-        cols = self._columns
-        for k, v in row.items():
-            cols[k][n] = v
-        self._n = n + 1
-        if self._n >= self.part_rows:
+        if not self._names:
+            self._names = tuple(row)
+            self._dtypes = tuple(_dtype_of(v) for v in row.values())
+        elif tuple(row) != self._names:
+            raise ValueError(f"step log row has the columns {tuple(row)}, the log {self._names}: every row must "
+                             f"carry the first row's columns, in its order")
+        self._rows.append(tuple(row.values()))
+        if len(self._rows) >= self.part_rows:
             self.flush()
 
     def flush(self) -> None:
-        if self._n == 0 or self.failed is not None:
+        if not self._rows or self.failed is not None:
             return
-        n = self._n
-        table = pa.table({k: (pa.array(v[:n].tolist(), type=pa.string()) if v.dtype == object else v[:n])
-                          for k, v in self._columns.items()})
+        n = len(self._rows)
+        columns = zip(*self._rows)
+        table = pa.table({name: (pa.array(list(col), type=pa.string()) if dtype == object
+                                 else np.array(col, dtype=dtype))
+                          for name, dtype, col in zip(self._names, self._dtypes, columns)})
         name = f"part-{self._part:05d}.parquet"
         tmp = self.directory / f".{name}.tmp"
         try:
@@ -74,7 +78,7 @@ class StepLog:
             raise
         self._part += 1
         self.rows_written += n
-        self._n = 0
+        self._rows = []
 
     def close(self) -> None:
         self.flush()
