@@ -208,6 +208,7 @@ class Simulation:
         self.frames_rendered = 0
         self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
         self._vision_result = None   # the latest frame's VisionResult
+        self._vision_fresh = False   # vision processed this tick's frame
         self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
         self._last_frame_t_s = -math.inf  # capture time of the latest frame vision processed
         self.timer = StageTimer()
@@ -246,7 +247,9 @@ class Simulation:
                 if frame is not None and self.video is not None:
                     self.video.write(frame)
                 self.monitor.observe(state)
-                vision_result = self._vision_result if frame is not None else None
+                # A stale (frozen) frame that vision skipped brings no detections of its own: never count or
+                # send its predecessor's again.
+                vision_result = self._vision_result if frame is not None and self._vision_fresh else None
                 self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=vision_result,
                                        acquired=getattr(nav_block, "acquired", True))
                 self.log.append(self._row(state=state, nav=nav, cmd=cmd))
@@ -288,6 +291,7 @@ class Simulation:
             self._imu = readings.imu
         lap("sensors")
         fix = None
+        self._vision_fresh = False
         if frame is not None and frame.t_s <= self._last_frame_t_s:
             frame = None   # a stale (frozen) frame carries no new information: never re-apply its fix
         if frame is not None:
@@ -296,6 +300,7 @@ class Simulation:
             euler = (imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad)
             self._R_measured = R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1], yaw_rad=euler[2])
             self._vision_result = self.vision.process(frame, euler_rad=euler, nav=self._nav)
+            self._vision_fresh = True
             fix = self._vision_result.fix
             lap("vision")
         nav = self.navigation.update(readings=readings, fix=fix)
@@ -354,7 +359,7 @@ class Simulation:
             "elevator_pos_rad": state.elevator_pos_rad, "aileron_pos_rad": state.aileron_pos_rad,
             "rudder_pos_rad": state.rudder_pos_rad, "flap_pos_deg": state.flap_pos_deg,
             "throttle_pos_norm": state.throttle_norm,
-            # detections on this tick's frame; -1 on ticks without a frame (0 is a frame without markers)
+            # detections on this tick's frame; -1 on ticks without a new frame (0 is a frame without markers)
             "detections": self.nav_stats.last_detections,
             "fix": self.nav_stats.last_fix,
         }

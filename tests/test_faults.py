@@ -281,7 +281,10 @@ def test_flare_gust_starts_when_the_lowest_wheel_first_drops_below_its_height(tm
 # --- the shipped fault scenarios -----------------------------------------------------------------
 EVIDENCE = {   # what each fault must have done in its run (a fault that silently did nothing fails)
     "dropped_frames": lambda s, log: s["faults"]["camera"]["dropped"] > 0.2 * s["faults"]["camera"]["frames"],
-    "frozen_frames": lambda s, log: s["faults"]["camera"]["stale_frames"] > 0,
+    # ... and vision skipped the stale frames: the log shows detections only for the fresh ones
+    "frozen_frames": lambda s, log: (s["faults"]["camera"]["stale_frames"] > 0
+                                     and (log.detections >= 0).sum()
+                                     == s["navigation"]["frames"] - s["faults"]["camera"]["stale_frames"]),
     "black_burst": lambda s, log: s["faults"]["camera"]["black"] == 40,
     "lens_smear": lambda s, log: s["faults"]["camera"]["smeared"] == s["faults"]["camera"]["frames"],
     "accel_bias_step": lambda s, log: s["faults"]["sensors"]["imu_samples_biased"] > 0,
