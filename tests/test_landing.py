@@ -62,12 +62,30 @@ def test_gusty_over_seeds_lands_or_goes_around_never_crashes(tmp_path):
     assert outcomes.count("landed") >= 5, outcomes
 
 
+def _step_log_bytes(out_dir):
+    return [p.read_bytes() for p in sorted((out_dir / "steps").glob("part-*.parquet"))]
+
+
 def test_same_seed_same_outcome(tmp_path):
     sc = load_scenario(ROOT / "scenarios" / "gusty.toml")
     a = run_scenario(sc, out_dir=tmp_path / "a").summary
     b = run_scenario(sc, out_dir=tmp_path / "b").summary
     a.pop("wall_time_s"), b.pop("wall_time_s")
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert _step_log_bytes(tmp_path / "a") == _step_log_bytes(tmp_path / "b")
     c = run_scenario(load_scenario(ROOT / "scenarios" / "gusty.toml", seed=99), out_dir=tmp_path / "c").summary
     c.pop("wall_time_s")
     assert c["sim_time_s"] != a["sim_time_s"] or c["touchdown"] != a["touchdown"]
+
+
+def test_same_seed_same_vision_run_twice_in_one_process(tmp_path):
+    # Two runs, two renderers in one process: the scene's draw order must not follow object addresses
+    # (it did, and these two runs differed).  From 250 m out, where the markers come into view, to save time.
+    sc = load_scenario(ROOT / "scenarios" / "vision" / "occluded_dim.toml",
+                       overrides=("initial.distance_m=250", "initial.altitude_m=26.3"))
+    a = run_scenario(sc, out_dir=tmp_path / "a").summary
+    b = run_scenario(sc, out_dir=tmp_path / "b").summary
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a["navigation"]["frames_with_detections"] > 0
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert _step_log_bytes(tmp_path / "a") == _step_log_bytes(tmp_path / "b")
