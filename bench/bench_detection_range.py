@@ -30,6 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sim.camera.renderer import CameraRenderer  # noqa: E402
+from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 from vision.detector import MarkerDetector  # noqa: E402
 from vision.evaluate import score_image  # noqa: E402
@@ -93,7 +94,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--detail", action="store_true", help="print successes per distance")
     a = ap.parse_args(argv)
-    files = sorted((ROOT / "scenarios" / "conditions").glob("*.toml"))
+    files = scenario_files(ROOT / "scenarios" / "conditions")   # not the envelopes beside them
     if a.conditions:
         files = [f for f in files if f.stem in a.conditions]
     det = MarkerDetector()

@@ -25,6 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sim.messages import MarkerDetection  # noqa: E402
+from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 from tests.photo_synth import (CONDITIONS, PAPER_ACCURACY_PCT, PAPER_DETECTED_BY_CONDITION,  # noqa: E402
                                PAPER_IMAGE_COUNTS, synth_photo)
@@ -153,7 +154,6 @@ def pose_from_detector(photos, detector):
 def render_bench(seed: int, frames_per_file: int = 6):
     """On the project's renderer: recall and FP per frame per condition file (no hint / shape hint / full hint),
     median detector ms per 640x480 frame on the full frame and with the hint."""
-    import glob
     from sim.camera.renderer import CameraRenderer
     from vision.detector import DetectionHint
     from vision.evaluate import score_image
@@ -164,7 +164,7 @@ def render_bench(seed: int, frames_per_file: int = 6):
     print("\n== project renderer, 640x480, glide path 20-250 m + flare, pose jitter; found/required, FP per frame")
     print("  condition          no hint          camera+attitude   + predicted (1 m, 0.5 deg off)")
     root = Path(__file__).resolve().parents[1]
-    for f in sorted(glob.glob(str(root / "scenarios" / "conditions" / "*.toml"))):
+    for f in scenario_files(root / "scenarios" / "conditions"):   # not the envelopes beside them
         sc = load_scenario(f)
         cam = PinholeCamera.from_params(sc.camera)
         acc = [[0, 0, 0] for _ in range(3)]

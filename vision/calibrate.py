@@ -133,10 +133,11 @@ def _split(a: np.ndarray) -> dict:
 def sample_render_pixels(params: CalibrationParams) -> tuple[dict, dict]:
     """Marker and background pixels of the project's renderer, every scenario in ``conditions_dir``."""
     from sim.camera.renderer import CameraRenderer        # lazy: needs OpenGL
+    from sim.regression import scenario_files
     from sim.scenario import load_scenario
     from vision.render_eval import flare_state, frame_truths, glide_path_state
     root = Path(__file__).resolve().parents[1]
-    files = sorted((root / params.conditions_dir).glob("*.toml"))
+    files = scenario_files(root / params.conditions_dir)   # the scenarios, not the envelopes beside them
     if not files:
         raise FileNotFoundError(f"no scenario files in {root / params.conditions_dir}; run from a full checkout")
     rng = np.random.default_rng(params.render_seed)
