@@ -23,7 +23,7 @@ from sim.faults import CameraFaults, FaultInjector, SensorFaults
 from sim.loop import Simulation, run_scenario
 from sim.messages import CameraFrame, frozen_array
 from sim.params import ParamError, check_defaults, describe
-from sim.regression import check_envelope, load_envelope, scenario_files
+from sim.regression import check_envelope, check_scenario, load_envelope, scenario_files
 from sim.scenario import Scenario, load_scenario
 from sim.sensors import BaroSample, ImuSample, SensorReadings
 
@@ -326,11 +326,14 @@ def test_every_fault_scenario_has_an_envelope_allowing_a_go_around():
 
 @pytest.mark.parametrize("scenario", FAULT_SCENARIOS, ids=[p.stem for p in FAULT_SCENARIOS])
 def test_fault_scenario_lands_in_its_envelope_or_goes_around(scenario, tmp_path):
-    """At the scenario's own resolution and seed: the fault hits the vision navigation as shipped."""
-    sc = load_scenario(scenario)
-    assert sc.navigation.source == "vision"
-    s = run_scenario(sc, out_dir=tmp_path / "run").summary             # an exception out of the loop fails here
-    assert check_envelope(s, load_envelope(scenario)) == [], (s["outcome"], s["touchdown"], s["phases"])
+    """At the scenario's own resolution and seed: the fault hits the vision navigation as shipped.
+
+    This is also the regression check of the fault scenarios (envelope and exact reference, as
+    ``autoland check`` does; tests/regression leaves them to this test so that each flies once)."""
+    assert load_scenario(scenario).navigation.source == "vision"
+    result = check_scenario(scenario, out_dir=tmp_path / "run")       # an exception out of the loop fails here
+    s = result.summary
+    assert result.passed, (result.failures, s["outcome"], s["touchdown"], s["phases"])
     went_around = [p for p in s["phases"] if p["to"] == "go_around"]
     assert s["outcome"] != "crashed" or went_around
     if s["outcome"] == "go_around":

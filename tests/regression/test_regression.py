@@ -20,6 +20,9 @@ from sim.regression import check_envelope, diff, scenario_files
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = scenario_files(ROOT / "scenarios")
+# The fault scenarios get the same check (envelope, exact reference) in tests/test_faults.py, which also
+# looks into their logs for what each fault did: they fly once, there.
+CHECKED_HERE = [p for p in SCENARIOS if p.parent.name != "faults"]
 
 
 def test_every_scenario_has_an_envelope_and_a_reference():
@@ -29,7 +32,8 @@ def test_every_scenario_has_an_envelope_and_a_reference():
         assert p.with_name(p.stem + ".reference.json").is_file(), p
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS, ids=[str(p.relative_to(ROOT / "scenarios")) for p in SCENARIOS])
+@pytest.mark.parametrize("scenario", CHECKED_HERE,
+                         ids=[str(p.relative_to(ROOT / "scenarios")) for p in CHECKED_HERE])
 def test_scenario_inside_envelope_and_unchanged(scenario):
     # In a subprocess: a native crash of the software OpenGL stack (seen once in CI, not reproduced) is
     # retried once instead of taking the test worker down; any other failure is the check's verdict.
