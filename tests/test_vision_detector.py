@@ -1,4 +1,5 @@
 """The colour-marker detector scored against the independent generator (tests/photo_synth.py)."""
+import math
 import numpy as np
 import pytest
 
@@ -102,3 +103,23 @@ def test_any_size_and_bad_input():
     assert detect_markers(np.full((37, 53, 3), 128, np.uint8)) == []
     with pytest.raises(ValueError, match="RGB uint8"):
         detect_markers(np.zeros((10, 10), np.float32))
+
+
+def test_deblurred_ellipse_removes_the_feature_blur_from_the_blob_moments():
+    # Second moments add under convolution: a flat far-marker blob widened by the 5 x 5 box of a noisy
+    # frame must come back to its own shape before the expected-shape test (angle and ratio).
+    from vision.detector import _deblurred_ellipse
+
+    a0, b0, ang0, (w, h) = 10.0, 1.2, 0.3, (5, 5)
+    c, s = math.cos(ang0), math.sin(ang0)
+    C = np.array([[c, -s], [s, c]]) @ np.diag([a0 ** 2 / 4, b0 ** 2 / 4]) @ np.array([[c, s], [-s, c]])
+    C += np.diag([(w * w - 1) / 12.0, (h * h - 1) / 12.0])
+    ev, V = np.linalg.eigh(C)
+    a, b, ang = 2 * math.sqrt(ev[1]), 2 * math.sqrt(ev[0]), math.atan2(V[1, 1], V[0, 1])
+    assert b / a > 2.0 * b0 / a0                      # the blur made it much rounder
+    da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=(w, h))
+    assert (da, db) == pytest.approx((a0, b0), abs=1e-9)
+    assert math.remainder(dang - ang0, math.pi) == pytest.approx(0.0, abs=1e-9)
+    assert _deblurred_ellipse(a=3.0, b=1.0, angle_rad=0.2, blur_px=(1, 1)) == (3.0, 1.0, 0.2)
+    # more blur than blob: the semi-axes stop at half a pixel, never imaginary
+    assert min(_deblurred_ellipse(a=1.0, b=1.0, angle_rad=0.0, blur_px=(9, 9))[:2]) == pytest.approx(0.5)

@@ -206,6 +206,30 @@ def _as_rgb8(image: np.ndarray) -> np.ndarray:
     return img
 
 
+def _deblurred_ellipse(*, a: float, b: float, angle_rad: float, blur_px: tuple[int, int]
+                       ) -> tuple[float, float, float]:
+    """The moment ellipse of a blob before the features' box blur: second moments add under convolution, so
+
+        C_disc = C_blob - diag(w^2, h^2) / 12      (C = the ellipse's covariance, semi-axis^2 / 4)
+
+    A box of width w has variance w^2 / 12.  Without this a 2-px-tall far marker in a noisy frame,
+    widened by the 5 x 5 box to a near circle, failed the expected flat shape.  Eigenvalues are kept
+    at least (0.5 px)^2 / 4 (half a pixel of semi-axis)."""
+    w, h = blur_px
+    if w <= 1 and h <= 1:
+        return a, b, angle_rad
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    l1, l2 = a * a / 4.0, b * b / 4.0
+    c_xx = l1 * c * c + l2 * s * s - (w * w - 1.0) / 12.0    # the blob's own pixels already count 1/12
+    c_yy = l1 * s * s + l2 * c * c - (h * h - 1.0) / 12.0
+    c_xy = (l1 - l2) * c * s
+    tr, det = c_xx + c_yy, c_xx * c_yy - c_xy * c_xy
+    disc = math.sqrt(max(tr * tr / 4.0 - det, 0.0))
+    floor = 0.25 ** 2
+    e1, e2 = max(tr / 2.0 + disc, floor), max(tr / 2.0 - disc, floor)
+    return 2.0 * math.sqrt(e1), 2.0 * math.sqrt(e2), 0.5 * math.atan2(2.0 * c_xy, c_xx - c_yy)
+
+
 def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
     """(cx, cy, semi_major, semi_minor, angle_rad) of the second-moment ellipse of a binary blob."""
     area = m["m00"]
@@ -272,7 +296,15 @@ def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
     return float(1.4826 * np.median(np.abs(np.diff(g, axis=1))) / math.sqrt(2.0))
 
 
-def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
+def feature_blur_px(img: np.ndarray, params: FeatureParams) -> tuple[int, int]:
+    """(width, height) of the box filter :func:`color_features` applies to ``img`` before the features."""
+    if noise_sigma_dn(img, params) > params.noisy_sigma_dn:
+        return params.noisy_blur_px, params.noisy_blur_px
+    return params.pre_blur_w_px, params.pre_blur_h_px
+
+
+def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
+                   blur_px: tuple[int, int] | None = None) -> np.ndarray:
     """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value.
 
     Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
@@ -281,10 +313,9 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams()) -> 
     exposure and to brightness gradients.  All 8-bit OpenCV arithmetic:
     ~1 ms for 640x480 on one core.
     """
-    if noise_sigma_dn(img, params) > params.noisy_sigma_dn:
-        img = cv2.blur(img, (params.noisy_blur_px, params.noisy_blur_px))
-    elif params.pre_blur_w_px > 1 or params.pre_blur_h_px > 1:
-        img = cv2.blur(img, (params.pre_blur_w_px, params.pre_blur_h_px))
+    bw, bh = feature_blur_px(img, params) if blur_px is None else blur_px
+    if bw > 1 or bh > 1:
+        img = cv2.blur(img, (bw, bh))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
     h, s, v = cv2.split(hsv)
     chroma = cv2.multiply(s, v, scale=1.0 / 255.0)
@@ -362,7 +393,8 @@ class MarkerDetector:
         bp = self.params.blob
         x0, y0 = region.x0, region.y0
         img = image[region.y0:region.y1, region.x0:region.x1]
-        hsv = color_features(img, self.params.features)
+        blur_px = feature_blur_px(img, self.params.features)
+        hsv = color_features(img, self.params.features, blur_px=blur_px)
         sat = hsv[:, :, 1]
         h, w = img.shape[:2]
         max_area = bp.max_area_frac * full_w * full_h
@@ -411,8 +443,9 @@ class MarkerDetector:
                     continue
                 u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
                 if camera is not None and R_cam_to_runway is not None:
-                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=b,
-                                                 ang=ang, radius_px=region.radius_px(color))
+                    da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
+                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=da,
+                                                 b=db, ang=dang, radius_px=region.radius_px(color), a_size=a)
                     if why:
                         reject(why)
                         continue
@@ -435,8 +468,10 @@ class MarkerDetector:
         return found
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
-                          radius_px: float | None) -> str:
-        """'' if the blob has the shape (and size) of a ground disc at (u, v), else the failed test's name."""
+                          radius_px: float | None, a_size: float) -> str:
+        """'' if the blob has the shape (``a``, ``b``, ``ang``: before the feature blur) and size (``a_size``: the
+        blob's own semi-major, as the size tolerances were set) of a ground disc at (u, v), else the failed
+        test's name."""
         ep = self.params.ellipse
         shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
         if shape is None:
@@ -449,7 +484,7 @@ class MarkerDetector:
             tol = math.radians(ep.angle_tol_deg) + math.atan2(1.0, a)
             if _angle_diff_rad(ang, ang_exp) > tol:
                 return "ellipse_angle"
-        if radius_px is not None and not (ep.major_lo * radius_px <= a <= ep.major_hi * radius_px + 1.0):
+        if radius_px is not None and not (ep.major_lo * radius_px <= a_size <= ep.major_hi * radius_px + 1.0):
             return "ellipse_size"
         return ""
 
