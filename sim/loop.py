@@ -201,7 +201,7 @@ class Simulation:
             self.camera = (CameraRenderer.from_scenario(scenario, rng=rng_camera) if renderer_pool is None
                            else renderer_pool.get(scenario, rng=rng_camera))
             if video:
-                from sim.camera.video import VideoWriter, draw_time
+                from sim.camera.video import VideoWriter
                 self.video = VideoWriter(out_dir / "camera.mp4", fps=scenario.camera.rate_hz,
                                          width_px=scenario.camera.width, height_px=scenario.camera.height,
                                          overlay=self._draw_overlay)
@@ -308,25 +308,12 @@ class Simulation:
         return nav
 
     def _draw_overlay(self, image_bgr, frame) -> None:
-        """Detections (circles in their colour) and the estimate's threshold position (a cross) on the video."""
-        import cv2
+        """The video's overlay: this run's latest vision result, estimate and phase (sim/camera/video.py)."""
+        from sim.camera.video import draw_navigation_overlay
 
-        draw_colors = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
-        r = self._vision_result
-        if r is not None and r.t_s == frame.t_s:
-            for d in r.detections:
-                cv2.circle(image_bgr, (int(round(d.u_px)), int(round(d.v_px))), max(3, int(round(d.radius_px * 1.5))),
-                           draw_colors.get(d.color, (255, 255, 255)), 1)
-        nav = self._nav
-        if nav is not None and self.vision is not None:
-            R_c2r, p_cam = self.vision.camera.pose_in_runway(
-                R_body_to_runway=R_body_to_level(roll_rad=nav.roll_rad, pitch_rad=nav.pitch_rad,
-                                                 yaw_rad=nav.yaw_runway_rad), p_body_runway_m=nav.p_runway_m)
-            uv, front = self.vision.camera.project(np.zeros((1, 3)), R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
-            if front[0] and np.all(np.isfinite(uv)):
-                cv2.drawMarker(image_bgr, (int(uv[0, 0]), int(uv[0, 1])), (255, 255, 255), cv2.MARKER_CROSS, 14, 1)
-        cv2.putText(image_bgr, f"t {frame.t_s:6.2f} s  {self.guidance.phase.value}  nav {nav.source if nav else '-'}",
-                    (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+        draw_navigation_overlay(image_bgr, frame, vision_result=self._vision_result, nav=self._nav,
+                                camera=None if self.vision is None else self.vision.camera,
+                                phase=self.guidance.phase.value)
 
     def _row(self, *, state, nav, cmd) -> dict:
         last = self.guidance.last

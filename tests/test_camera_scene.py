@@ -212,3 +212,37 @@ def test_camera_draw_order_is_the_layer_order_not_the_set_order():
             ranks = [DRAW_ORDER.index(layer) for layer in layers]
             assert ranks == sorted(ranks) and {"occluders", "distractors", "markers", "pavement"} <= set(layers)
             assert [n for n in names if n.startswith("occluder_")] == [f"occluder_{i}" for i in range(4)]
+
+
+def test_navigation_overlay_draws_this_frames_detections_the_estimate_and_the_phase():
+    from types import SimpleNamespace
+
+    from sim.camera.video import DRAW_COLORS_BGR, draw_navigation_overlay
+    from sim.messages import CameraFrame, MarkerDetection, NavEstimate, frozen_array
+    from vision.camera_model import PinholeCamera
+
+    sc = scenario_with(width=160, height=120)
+    frame = CameraFrame(tick=2, t_s=1.0, image_rgb=np.zeros((120, 160, 3), np.uint8),
+                        p_cam_runway_m=frozen_array(np.zeros(3), (3,)), R_cam_to_runway=frozen_array(np.eye(3), (3, 3)))
+    det = MarkerDetection(color="red", u_px=50.0, v_px=80.0, radius_px=4.0, score=1.0, t_s=1.0)
+    # level, on the centreline 100 m out and 10 m up: the threshold centre is ahead, below the horizon
+    nav = NavEstimate(t_s=1.0, p_runway_m=frozen_array([-100.0, 0.0, -10.0], (3,)),
+                      v_runway_mps=frozen_array([15.0, 0.0, 0.0], (3,)),
+                      cov_p_runway_m2=frozen_array(np.eye(3), (3, 3)), roll_rad=0.0, pitch_rad=0.0,
+                      yaw_runway_rad=0.0, omega_body_radps=frozen_array(np.zeros(3), (3,)), airspeed_mps=15.0,
+                      alt_agl_m=10.0, weight_on_wheels=False, source="vision", t_last_fix_s=0.9)
+    cam = PinholeCamera.from_params(sc.camera)
+    img = np.zeros((120, 160, 3), np.uint8)
+    draw_navigation_overlay(img, frame, vision_result=SimpleNamespace(t_s=1.0, detections=(det,)), nav=nav,
+                            camera=cam, phase="approach")
+    ring = img[80 - 7:80 + 8, 50 - 7:50 + 8]
+    assert (ring == DRAW_COLORS_BGR["red"]).all(axis=2).sum() > 10         # the circle, in the marker's colour
+    assert img[:24].max() == 255                                            # the text line
+    R_c2r, p_cam = cam.pose_in_runway(R_body_to_runway=np.eye(3), p_body_runway_m=np.asarray(nav.p_runway_m))
+    uv, front = cam.project(np.zeros((1, 3)), R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+    u, v = int(uv[0, 0]), int(uv[0, 1])
+    assert front[0] and (img[v - 3:v + 4, u] == 255).all()                 # the cross at the estimate's threshold
+    stale = np.zeros_like(img)
+    draw_navigation_overlay(stale, frame, vision_result=SimpleNamespace(t_s=0.95, detections=(det,)), nav=None,
+                            camera=None, phase="approach")
+    assert not (stale == DRAW_COLORS_BGR["red"]).all(axis=2).any()          # an older frame's detections: not drawn

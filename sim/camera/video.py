@@ -11,7 +11,8 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from sim.messages import CameraFrame
+from sim.frames import R_body_to_level
+from sim.messages import CameraFrame, NavEstimate
 
 # overlay(image_bgr, frame) draws in place on a writable BGR copy of the frame (cv2 drawing functions)
 Overlay = Callable[[np.ndarray, CameraFrame], None]
@@ -59,3 +60,28 @@ def draw_time(image_bgr: np.ndarray, frame: CameraFrame) -> None:
     """A simple overlay: the frame time in the top-left corner."""
     cv2.putText(image_bgr, f"t = {frame.t_s:6.2f} s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
                 cv2.LINE_AA)
+
+
+# BGR drawing colours of the marker paints.
+DRAW_COLORS_BGR = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
+
+
+def draw_navigation_overlay(image_bgr: np.ndarray, frame: CameraFrame, *, vision_result, nav: NavEstimate | None,
+                            camera, phase: str) -> None:
+    """The closed loop's overlay: the frame's detections (circles in their colour; only if ``vision_result`` is
+    of this frame), the estimate's threshold position projected with the estimated pose (a white cross;
+    ``camera`` a vision PinholeCamera, None for none) and a line of time, phase and navigation source."""
+    r = vision_result
+    if r is not None and r.t_s == frame.t_s:
+        for d in r.detections:
+            cv2.circle(image_bgr, (int(round(d.u_px)), int(round(d.v_px))), max(3, int(round(d.radius_px * 1.5))),
+                       DRAW_COLORS_BGR.get(d.color, (255, 255, 255)), 1)
+    if nav is not None and camera is not None:
+        R_c2r, p_cam = camera.pose_in_runway(
+            R_body_to_runway=R_body_to_level(roll_rad=nav.roll_rad, pitch_rad=nav.pitch_rad, yaw_rad=nav.yaw_runway_rad),
+            p_body_runway_m=nav.p_runway_m)
+        uv, front = camera.project(np.zeros((1, 3)), R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+        if front[0] and np.all(np.isfinite(uv)):
+            cv2.drawMarker(image_bgr, (int(uv[0, 0]), int(uv[0, 1])), (255, 255, 255), cv2.MARKER_CROSS, 14, 1)
+    cv2.putText(image_bgr, f"t {frame.t_s:6.2f} s  {phase}  nav {nav.source if nav else '-'}",
+                (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
