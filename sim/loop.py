@@ -208,7 +208,6 @@ class Simulation:
         self.frames_rendered = 0
         self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
         self._vision_result = None   # the latest frame's VisionResult
-        self._vision_fresh = False   # vision processed this tick's frame
         self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
         self._last_frame_t_s = -math.inf  # capture time of the latest frame vision processed
         self.timer = StageTimer()
@@ -235,10 +234,11 @@ class Simulation:
                     self.frames_rendered += 1
                     frame = self.faults.camera_frame(frame, state=state)  # faults: hook
                     lap("camera")
+                # vision_result: this tick's frame's, None when vision did not process one (none, or stale)
                 if self.vision_nav:
-                    nav = self._vision_navigation(state=state, frame=frame, tick=tick, lap=lap)
+                    nav, vision_result = self._vision_navigation(state=state, frame=frame, tick=tick, lap=lap)
                 else:
-                    nav = nav_block.update(state)
+                    nav, vision_result = nav_block.update(state), None
                     lap("navigation")
                 self._nav = nav
                 cmd = guidance.update(nav)
@@ -247,9 +247,6 @@ class Simulation:
                 if frame is not None and self.video is not None:
                     self.video.write(frame)
                 self.monitor.observe(state)
-                # A stale (frozen) frame that vision skipped brings no detections of its own: never count or
-                # send its predecessor's again.
-                vision_result = self._vision_result if frame is not None and self._vision_fresh else None
                 self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=vision_result,
                                        acquired=getattr(nav_block, "acquired", True))
                 self.log.append(self._row(state=state, nav=nav, cmd=cmd))
@@ -283,15 +280,17 @@ class Simulation:
         return RunResult(outcome=outcome, out_dir=self.out_dir, summary=summary)
 
     def _vision_navigation(self, *, state, frame, tick: int, lap):
-        """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth."""
+        """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth.
+
+        Returns the estimate and this frame's VisionResult, None without a new frame: a stale (frozen) one
+        is skipped, so its predecessor's detections are never counted, sent or applied twice."""
         readings = self.faults.sensor_readings(self.sensors.measure(state))  # faults: hook
         if tick == 0:
             self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
         if readings.imu is not None:
             self._imu = readings.imu
         lap("sensors")
-        fix = None
-        self._vision_fresh = False
+        fix, result = None, None
         if frame is not None and frame.t_s <= self._last_frame_t_s:
             frame = None   # a stale (frozen) frame carries no new information: never re-apply its fix
         if frame is not None:
@@ -299,13 +298,12 @@ class Simulation:
             imu = self._imu
             euler = (imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad)
             self._R_measured = R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1], yaw_rad=euler[2])
-            self._vision_result = self.vision.process(frame, euler_rad=euler, nav=self._nav)
-            self._vision_fresh = True
-            fix = self._vision_result.fix
+            result = self._vision_result = self.vision.process(frame, euler_rad=euler, nav=self._nav)
+            fix = result.fix
             lap("vision")
         nav = self.navigation.update(readings=readings, fix=fix)
         lap("estimator")
-        return nav
+        return nav, result
 
     def _draw_overlay(self, image_bgr, frame) -> None:
         """The video's overlay: this run's latest vision result, estimate and phase (sim/camera/video.py)."""
