@@ -22,7 +22,7 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 
-from sim.frames import R_body_to_level, wrap_pi
+from sim.frames import R_body_to_level_flat, wrap_pi
 from sim.messages import AircraftState, ControlCommand
 
 FT_TO_M = 0.3048
@@ -110,9 +110,32 @@ class RunwayFrame:
     def _origin_ecef_m(self) -> np.ndarray:
         return geodetic_to_ecef(self.lat_rad, self.lon_rad, self.elevation_m)
 
+    @cached_property
+    def cos_heading(self) -> float:
+        return math.cos(self.heading_rad)
+
+    @cached_property
+    def sin_heading(self) -> float:
+        return math.sin(self.heading_rad)
+
+    @cached_property
+    def _ecef_to_runway_xy_floats(self) -> tuple[float, ...]:
+        """The rows of ``_R_ecef_to_runway_xy`` and the origin, as plain floats for the per-tick conversion."""
+        return (*self._R_ecef_to_runway_xy.ravel().tolist(), *self._origin_ecef_m.tolist())
+
+    def runway_from_geodetic_xyz(self, *, lat_rad: float, lon_rad: float, h_m: float) -> tuple[float, float, float]:
+        """Runway-frame (x, y, z) of a geodetic point: its ECEF offset from the threshold, projected on the
+        runway axes of the tangent plane (x, y); z is the height difference (down)."""
+        a0, a1, a2, b0, b1, b2, ox, oy, oz = self._ecef_to_runway_xy_floats
+        sl, cl = math.sin(lat_rad), math.cos(lat_rad)
+        n = WGS84_A_M / math.sqrt(1.0 - WGS84_E2 * sl * sl)
+        dx = (n + h_m) * cl * math.cos(lon_rad) - ox
+        dy = (n + h_m) * cl * math.sin(lon_rad) - oy
+        dz = (n * (1.0 - WGS84_E2) + h_m) * sl - oz
+        return a0 * dx + a1 * dy + a2 * dz, b0 * dx + b1 * dy + b2 * dz, self.elevation_m - h_m
+
     def runway_from_geodetic(self, *, lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:
-        xy = self._R_ecef_to_runway_xy @ (geodetic_to_ecef(lat_rad, lon_rad, h_m) - self._origin_ecef_m)
-        return np.array([xy[0], xy[1], self.elevation_m - h_m])
+        return np.array(self.runway_from_geodetic_xyz(lat_rad=lat_rad, lon_rad=lon_rad, h_m=h_m))
 
     def geodetic_from_runway(self, p_runway_m: np.ndarray) -> tuple[float, float, float]:
         """(lat_rad, lon_rad, h_m) of a runway-frame point (Newton iterations on the exact forward map)."""
@@ -174,6 +197,7 @@ class JSBSimAircraft:
         self.gear_names = tuple(bogeys)
         self.structure_names = tuple(structure)
         self._gear_units = [fdm.get_ground_reactions().get_gear_unit(i) for i in range(len(bogeys))]
+        self._bind_nodes()
         self._rng: np.random.Generator | None = None
         self._wind = None
         self._next_gust_s = math.inf
@@ -300,16 +324,53 @@ class JSBSimAircraft:
         fdm["atmosphere/cosine-gust/start"] = 1
 
     # ------------------------------------------------------------------------------------------------
+    # The per-tick reads and writes go through JSBSim property nodes looked up once (``_bind_nodes``): a
+    # node's get/set is a tenth of the cost of a lookup by name (``fdm[name]``), and they run every tick.
+    _COMMAND_PROPERTIES = ("fcs/elevator-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm",
+                           "fcs/throttle-cmd-norm", "fcs/flap-cmd-norm", "fcs/left-brake-cmd-norm",
+                           "fcs/right-brake-cmd-norm", "fcs/steer-cmd-norm")
+
+    # The properties read for every state, in the order state() unpacks them.
+    _STATE_PROPERTIES = (
+        "position/lat-geod-rad", "position/long-gc-rad", "position/h-sl-meters",
+        "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+        "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
+        # forces/fb*-total excludes gravity: divided by the mass it is the specific force an accelerometer reads.
+        "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs",
+        "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+        "inertia/mass-slugs", "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+        "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad", "position/h-agl-ft",
+        "fcs/elevator-pos-rad", "fcs/rudder-pos-rad", "fcs/flap-pos-deg", "fcs/throttle-pos-norm",
+    )
+
+    def _bind_nodes(self) -> None:
+        pm = self.fdm.get_property_manager()
+
+        def node(name: str):
+            found = pm.get_node(name)
+            if found is None:
+                raise AircraftError(f"the JSBSim model {self.name!r} has no property {name!r}; check its XML")
+            return found
+
+        self._set_command = tuple(node(name).set_double_value for name in self._COMMAND_PROPERTIES)
+        self._get_state = tuple(node(name).get_double_value
+                                for name in self._STATE_PROPERTIES + (self.model.aileron_pos_property,))
+        n_gear = len(self.gear_names)
+        self._get_wow = tuple(node(f"gear/unit[{i}]/WOW").get_double_value for i in range(n_gear))
+        self._get_structure_wow = tuple(node(f"contact/unit[{n_gear + j}]/WOW").get_double_value
+                                        for j in range(len(self.structure_names)))
+        self._gear_z_force = tuple(unit.get_body_z_force for unit in self._gear_units)
+
     def apply(self, cmd: ControlCommand) -> None:
-        fdm = self.fdm
-        fdm["fcs/elevator-cmd-norm"] = cmd.elevator_norm
-        fdm["fcs/aileron-cmd-norm"] = cmd.aileron_norm
-        fdm["fcs/rudder-cmd-norm"] = cmd.rudder_norm
-        fdm["fcs/throttle-cmd-norm"] = cmd.throttle_norm
-        fdm["fcs/flap-cmd-norm"] = cmd.flaps_norm
-        fdm["fcs/left-brake-cmd-norm"] = cmd.brake_norm
-        fdm["fcs/right-brake-cmd-norm"] = cmd.brake_norm
-        fdm["fcs/steer-cmd-norm"] = cmd.steering_norm
+        (elevator, aileron, rudder, throttle, flaps, left_brake, right_brake, steer) = self._set_command
+        elevator(cmd.elevator_norm)
+        aileron(cmd.aileron_norm)
+        rudder(cmd.rudder_norm)
+        throttle(cmd.throttle_norm)
+        flaps(cmd.flaps_norm)
+        left_brake(cmd.brake_norm)
+        right_brake(cmd.brake_norm)
+        steer(cmd.steering_norm)
 
     def step(self, n_ticks: int) -> None:
         """Advance the model by ``n_ticks`` base ticks."""
@@ -319,51 +380,36 @@ class JSBSimAircraft:
             if not run():
                 raise AircraftError("JSBSim stopped the simulation; check the scenario's initial conditions")
 
-    # The properties read for every state, in the order state() unpacks them.
-    _VECTOR_PROPERTIES = (
-        "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
-        "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
-        # forces/fb*-total excludes gravity: divided by the mass it is the specific force an accelerometer reads.
-        "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs",
-        "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
-    )
-
     def state(self, *, tick: int, t_s: float) -> AircraftState:
-        fdm = self.fdm
-        p = self.frame.runway_from_geodetic(lat_rad=fdm["position/lat-geod-rad"], lon_rad=fdm["position/long-gc-rad"],
-                                            h_m=fdm["position/h-sl-meters"])
-        raw = np.array([fdm[name] for name in self._VECTOR_PROPERTIES]).reshape(4, 3)
-        mass_kg = fdm["inertia/mass-slugs"] * SLUG_TO_KG
-        roll, pitch, yaw = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
-        R_n2r = self.frame.R_ned_to_runway
-        R_b2r = R_n2r @ R_body_to_level(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
+        (lat, lon, h_sl_m, vn, ve, vd, wn, we, wd, fx, fy, fz, p, q, r, mass_slug, roll, pitch, yaw,
+         vt_fps, alpha, beta, h_agl_ft, elevator, rudder, flap_deg, throttle, aileron) = \
+            [get() for get in self._get_state]
+        frame = self.frame
+        x_m, y_m, z_m = frame.runway_from_geodetic_xyz(lat_rad=lat, lon_rad=lon, h_m=h_sl_m)
+        c, s = frame.cos_heading, frame.sin_heading       # R_ned_to_runway = Rz(-heading)
+        mass_kg = mass_slug * SLUG_TO_KG
+        f_scale = LBF_TO_N / mass_kg
+        yaw_runway = wrap_pi(yaw - frame.heading_rad)
         # One read-only block holds every vector of the state; the fields are views into it.
-        block = np.empty(24)
-        block[0:3] = p
-        block[3:6] = R_n2r @ raw[0] * FT_TO_M
-        block[6:9] = R_n2r @ raw[1] * FT_TO_M
-        block[9:12] = raw[2] * (LBF_TO_N / mass_kg)
-        block[12:15] = raw[3]
-        block[15:24] = R_b2r.ravel()
+        # R_body_to_runway = R_ned_to_runway R_body_to_ned = Rz(-heading) Rz(yaw) Ry(pitch) Rx(roll).
+        block = np.array((x_m, y_m, z_m,
+                          (c * vn + s * ve) * FT_TO_M, (c * ve - s * vn) * FT_TO_M, vd * FT_TO_M,
+                          (c * wn + s * we) * FT_TO_M, (c * we - s * wn) * FT_TO_M, wd * FT_TO_M,
+                          fx * f_scale, fy * f_scale, fz * f_scale,
+                          p, q, r, *R_body_to_level_flat(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw_runway)))
         block.flags.writeable = False
-        n_gear = len(self.gear_names)
-        wow = tuple(bool(fdm[f"gear/unit[{i}]/WOW"]) for i in range(n_gear))
-        gear_force = tuple(-unit.get_body_z_force() * LBF_TO_N for unit in self._gear_units)
-        structure = tuple(name for j, name in enumerate(self.structure_names)
-                          if fdm[f"contact/unit[{n_gear + j}]/WOW"])
         return AircraftState(
             tick=tick, t_s=t_s,
             p_runway_m=block[0:3], v_runway_mps=block[3:6], R_body_to_runway=block[15:24].reshape(3, 3),
-            roll_rad=roll, pitch_rad=pitch, yaw_runway_rad=wrap_pi(yaw - self.frame.heading_rad),
+            roll_rad=roll, pitch_rad=pitch, yaw_runway_rad=yaw_runway,
             omega_body_radps=block[12:15], accel_body_mps2=block[9:12],
-            airspeed_mps=fdm["velocities/vt-fps"] * FT_TO_M,
-            alpha_rad=fdm["aero/alpha-rad"], beta_rad=fdm["aero/beta-rad"],
-            alt_agl_m=fdm["position/h-agl-ft"] * FT_TO_M,
+            airspeed_mps=vt_fps * FT_TO_M, alpha_rad=alpha, beta_rad=beta, alt_agl_m=h_agl_ft * FT_TO_M,
             wind_runway_mps=block[6:9],
-            gear_names=self.gear_names, weight_on_wheels=wow, gear_force_body_N=gear_force,
-            structure_contacts=structure,
-            elevator_pos_rad=fdm["fcs/elevator-pos-rad"], aileron_pos_rad=fdm[self.model.aileron_pos_property],
-            rudder_pos_rad=fdm["fcs/rudder-pos-rad"], flap_pos_deg=fdm["fcs/flap-pos-deg"],
-            throttle_norm=fdm["fcs/throttle-pos-norm"], mass_kg=mass_kg,
+            gear_names=self.gear_names, weight_on_wheels=tuple(get() != 0.0 for get in self._get_wow),
+            gear_force_body_N=tuple(-force() * LBF_TO_N for force in self._gear_z_force),
+            structure_contacts=tuple(name for name, get in zip(self.structure_names, self._get_structure_wow)
+                                     if get() != 0.0),
+            elevator_pos_rad=elevator, aileron_pos_rad=aileron, rudder_pos_rad=rudder, flap_pos_deg=flap_deg,
+            throttle_norm=throttle, mass_kg=mass_kg,
         )
 

@@ -1,12 +1,13 @@
 """Truth-state loop speed (no camera): simulated seconds per second, per stage, and JSBSim alone.
 
-    .venv/bin/python bench/bench_loop.py [SCENARIO]
+    .venv/bin/python bench/bench_loop.py [SCENARIO] [--runs N]
 
 Prints rates against both wall time and this process's CPU time: on a shared
 machine the wall figure moves with the load, the CPU figure much less.
 """
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import time
@@ -29,16 +30,24 @@ def _per_call_us(fn, n: int = 3000) -> float:
 
 
 def main() -> None:
-    path = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "scenarios" / "nominal.toml"
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", nargs="?", type=Path, default=ROOT / "scenarios" / "nominal.toml")
+    ap.add_argument("--runs", type=int, default=5, help="measured runs after the first (default 5)")
+    args = ap.parse_args()
+    path = args.scenario
     sc = load_scenario(path)
     wall_rates, cpu_rates = [], []
-    for _ in range(3):
+    # The first run of a process also pays one-time initialisation (pyarrow's first Parquet write, lazy
+    # imports, JSBSim's XML parsing caches); it is reported on its own, and the rate is the median of
+    # the runs after it, what a sweep worker or a long session sees.
+    for _ in range(1 + args.runs):
         with tempfile.TemporaryDirectory() as d:
             sim = Simulation(sc, out_dir=Path(d))
             w0, c0 = time.perf_counter(), time.process_time()
             s = sim.run(stop=StopFlag()).summary
             wall_rates.append(s["sim_time_s"] / (time.perf_counter() - w0))
             cpu_rates.append(s["sim_time_s"] / (time.process_time() - c0))
+    first_wall, first_cpu = wall_rates.pop(0), cpu_rates.pop(0)
     with tempfile.TemporaryDirectory() as d:
         sim = Simulation(sc, out_dir=Path(d))
         ac, nav_block, guidance = sim.aircraft, sim.navigation, sim.guidance
@@ -60,6 +69,8 @@ def main() -> None:
           f"Parquet log), simulated s per s:")
     print(f"  wall time: median {np.median(wall_rates):.0f} x real time  (runs {', '.join(f'{r:.0f}' for r in wall_rates)})")
     print(f"  CPU time:  median {np.median(cpu_rates):.0f} x real time  (runs {', '.join(f'{r:.0f}' for r in cpu_rates)})")
+    print(f"  first run of the process (one-time initialisation included): {first_wall:.0f} x wall, "
+          f"{first_cpu:.0f} x CPU")
     print("per control tick, CPU microseconds:")
     for name, us in stages.items():
         print(f"  {name:16s} {us:7.1f}")

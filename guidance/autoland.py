@@ -71,13 +71,16 @@ class _Integrators:
     yaw_washout: Washout
 
 
-def wheel_height_m(*, nav: NavEstimate, main_gear_body_m: np.ndarray) -> float:
-    """Height of the lowest main wheel above the runway, from the estimated attitude."""
+def wheel_height_m(*, nav: NavEstimate, main_gear_body_m) -> float:
+    """Height of the lowest main wheel above the runway, from the estimated attitude.
+
+    ``main_gear_body_m``: the main-gear contact points relative to the CG, body axes (FRD), m, one (x, y, z)
+    row each (an array or a sequence of triples)."""
     cr, sr = math.cos(nav.roll_rad), math.sin(nav.roll_rad)
     cp, sp = math.cos(nav.pitch_rad), math.sin(nav.pitch_rad)
     # z (down) component of R_body_to_level @ p for each gear point.
-    z = -sp * main_gear_body_m[:, 0] + sr * cp * main_gear_body_m[:, 1] + cr * cp * main_gear_body_m[:, 2]
-    return float(nav.alt_agl_m - z.max())
+    lowest_z = max(-sp * x + sr * cp * y + cr * cp * z for x, y, z in np.asarray(main_gear_body_m).tolist())
+    return nav.alt_agl_m - lowest_z
 
 
 @dataclass
@@ -113,6 +116,10 @@ class AutolandGuidance:
             yaw_washout=Washout(tau_s=p.yaw_damper_washout_s),
         )
         self._initialised = False
+        # Angles of the parameters, converted once.
+        self._tan_glide_slope = math.tan(math.radians(p.glide_slope_deg))
+        self._course_inf_rad = math.radians(p.course_inf_deg)
+        self._max_bank_rad = math.radians(p.max_bank_deg)
 
     # ------------------------------------------------------------------------------------------------
     def _enter(self, *, to: Phase, t_s: float, condition: str, detail: str = "") -> None:
@@ -123,7 +130,7 @@ class AutolandGuidance:
     def _path_height_m(self, x_m: float) -> float:
         """Wheel height of the glide path at along-track position x."""
         p = self.params
-        return max(0.0, (p.aim_point_m - x_m) * math.tan(math.radians(p.glide_slope_deg)))
+        return max(0.0, (p.aim_point_m - x_m) * self._tan_glide_slope)
 
     def _nav_problem(self, nav: NavEstimate) -> str:
         """Why the vision estimate cannot be landed on ('' when it can)."""
@@ -144,11 +151,12 @@ class AutolandGuidance:
         i = self._i
         dt = self.dt_s
         t = nav.t_s
-        x, y = float(nav.p_runway_m[0]), float(nav.p_runway_m[1])
+        x, y, _ = nav.p_runway_m.tolist()
         h_wheel = wheel_height_m(nav=nav, main_gear_body_m=self.main_gear_body_m)
-        vx, vy, vz = (float(v) for v in nav.v_runway_mps)
+        vx, vy, vz = nav.v_runway_mps.tolist()
+        p_radps, q_radps, r_radps = nav.omega_body_radps.tolist()
         v_ground = max(1.0, math.hypot(vx, vy))
-        gamma = math.radians(p.glide_slope_deg)
+        tan_gamma = self._tan_glide_slope
         if not self._initialised:
             i.sink.preset(output=nav.pitch_rad)
             i.speed.preset(output=p.throttle_trim_norm)
@@ -194,17 +202,17 @@ class AutolandGuidance:
         flaps = p.flaps_norm
         brake = 0.0
         steering = 0.0
-        yaw_rate_hp = i.yaw_washout.update(value=float(nav.omega_body_radps[2]), dt_s=dt)
+        yaw_rate_hp = i.yaw_washout.update(value=r_radps, dt_s=dt)
         rudder = p.yaw_damper_norm_per_radps * yaw_rate_hp
         course = math.atan2(vy, vx) if v_ground > 2.0 else nav.yaw_runway_rad
-        chi_inf = math.radians(p.course_inf_deg)
+        chi_inf = self._course_inf_rad
         chi_cmd = -chi_inf * (2.0 / math.pi) * math.atan(p.path_k_per_m * y)
         roll_cmd = i.course.update(error=wrap_pi(chi_cmd - course), dt_s=dt)
 
         if phase in (Phase.APPROACH, Phase.GO_AROUND):
             if phase is Phase.APPROACH:
-                vz_cmd = v_ground * math.tan(gamma) - p.height_kp_mps_per_m * h_err
-                vz_cmd = clamp(vz_cmd, 0.0, 2.5 * v_ground * math.tan(gamma) + 1.0)
+                vz_cmd = v_ground * tan_gamma - p.height_kp_mps_per_m * h_err
+                vz_cmd = clamp(vz_cmd, 0.0, 2.5 * v_ground * tan_gamma + 1.0)
                 pitch_cmd = i.sink.update(error=vz - vz_cmd, dt_s=dt)
                 throttle = i.speed.update(error=p.approach_airspeed_mps - nav.airspeed_mps, dt_s=dt,
                                           feedforward=0.0)
@@ -236,7 +244,7 @@ class AutolandGuidance:
             throttle = 0.0
             roll_cmd = 0.0
             track = (p.steer_kp_norm_per_m * y + p.steer_kp_norm_per_rad * nav.yaw_runway_rad
-                     + p.steer_kd_norm_per_radps * float(nav.omega_body_radps[2]))
+                     + p.steer_kd_norm_per_radps * r_radps)
             steering = clamp(-track, -1.0, 1.0)
             rudder = clamp(track, -1.0, 1.0)
             if phase is not Phase.TOUCHDOWN:
@@ -252,11 +260,11 @@ class AutolandGuidance:
         schedule = clamp((p.gain_ref_airspeed_mps / max(nav.airspeed_mps, 1.0)) ** 2, 0.4, 1.5)
         pitch_err = pitch_cmd - nav.pitch_rad
         elevator = schedule * (-i.pitch.update(error=pitch_err, dt_s=dt)
-                               + p.pitch_kd_norm_per_radps * float(nav.omega_body_radps[1]))
-        roll_cmd = clamp(roll_cmd, -math.radians(p.max_bank_deg), math.radians(p.max_bank_deg))
+                               + p.pitch_kd_norm_per_radps * q_radps)
+        roll_cmd = clamp(roll_cmd, -self._max_bank_rad, self._max_bank_rad)
         roll_kp = p.ground_roll_kp_norm_per_rad if phase in (Phase.TOUCHDOWN, Phase.ROLLOUT, Phase.STOPPED) \
             else p.roll_kp_norm_per_rad
-        aileron = schedule * (roll_kp * (roll_cmd - nav.roll_rad) - p.roll_kd_norm_per_radps * float(nav.omega_body_radps[0]))
+        aileron = schedule * (roll_kp * (roll_cmd - nav.roll_rad) - p.roll_kd_norm_per_radps * p_radps)
         self._last_throttle = throttle
         self.last = {"h_wheel_m": h_wheel, "h_path_err_m": h_err, "vz_cmd_mps": vz_cmd, "pitch_cmd_rad": pitch_cmd,
                      "roll_cmd_rad": roll_cmd, "course_cmd_rad": chi_cmd}

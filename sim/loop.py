@@ -315,25 +315,25 @@ class Simulation:
 
     def _row(self, *, state, nav, cmd) -> dict:
         last = self.guidance.last
+        x, y, z = state.p_runway_m.tolist()
+        vx, vy, vz = state.v_runway_mps.tolist()
+        p, q, r = state.omega_body_radps.tolist()
+        wx, wy, wz = state.wind_runway_mps.tolist()
+        nx, ny, nz = nav.p_runway_m.tolist()
+        cov = nav.cov_p_runway_m2
         return {
             "tick": state.tick, "t_s": state.t_s, "phase": self.guidance.phase.value,
-            "x_m": float(state.p_runway_m[0]), "y_m": float(state.p_runway_m[1]), "z_m": float(state.p_runway_m[2]),
-            "vx_mps": float(state.v_runway_mps[0]), "vy_mps": float(state.v_runway_mps[1]),
-            "vz_mps": float(state.v_runway_mps[2]),
+            "x_m": x, "y_m": y, "z_m": z, "vx_mps": vx, "vy_mps": vy, "vz_mps": vz,
             "roll_deg": math.degrees(state.roll_rad), "pitch_deg": math.degrees(state.pitch_rad),
             "yaw_runway_deg": math.degrees(state.yaw_runway_rad),
-            "p_radps": float(state.omega_body_radps[0]), "q_radps": float(state.omega_body_radps[1]),
-            "r_radps": float(state.omega_body_radps[2]),
+            "p_radps": p, "q_radps": q, "r_radps": r,
             "airspeed_mps": state.airspeed_mps, "alpha_deg": math.degrees(state.alpha_rad),
             "beta_deg": math.degrees(state.beta_rad), "alt_agl_m": state.alt_agl_m,
-            "wind_x_mps": float(state.wind_runway_mps[0]), "wind_y_mps": float(state.wind_runway_mps[1]),
-            "wind_z_mps": float(state.wind_runway_mps[2]),
+            "wind_x_mps": wx, "wind_y_mps": wy, "wind_z_mps": wz,
             "weight_on_wheels": state.any_weight_on_wheels, "structure_contact": state.structure_contact,
-            "nav_source": nav.source, "nav_x_m": float(nav.p_runway_m[0]), "nav_y_m": float(nav.p_runway_m[1]),
-            "nav_z_m": float(nav.p_runway_m[2]), "nav_alt_agl_m": nav.alt_agl_m,
-            "nav_sigma_x_m": math.sqrt(nav.cov_p_runway_m2[0, 0]),
-            "nav_sigma_y_m": math.sqrt(nav.cov_p_runway_m2[1, 1]),
-            "nav_sigma_z_m": math.sqrt(nav.cov_p_runway_m2[2, 2]),
+            "nav_source": nav.source, "nav_x_m": nx, "nav_y_m": ny, "nav_z_m": nz, "nav_alt_agl_m": nav.alt_agl_m,
+            "nav_sigma_x_m": math.sqrt(cov[0, 0]), "nav_sigma_y_m": math.sqrt(cov[1, 1]),
+            "nav_sigma_z_m": math.sqrt(cov[2, 2]),
             "wheel_height_m": last["h_wheel_m"], "glide_path_error_m": last["h_path_err_m"],
             "vz_cmd_mps": last["vz_cmd_mps"], "pitch_cmd_deg": math.degrees(last["pitch_cmd_rad"]),
             "roll_cmd_deg": math.degrees(last["roll_cmd_rad"]),

@@ -28,8 +28,8 @@ class NavigationStats:
         self.max_error_m = 0.0
 
     def observe(self, *, state, nav, frame, vision, acquired: bool) -> None:
-        error = np.asarray(nav.p_runway_m) - np.asarray(state.p_runway_m)
-        self.max_error_m = max(self.max_error_m, float(np.linalg.norm(error)))
+        error = nav.p_runway_m - state.p_runway_m
+        self.max_error_m = max(self.max_error_m, math.hypot(*error.tolist()))
         for h in ERROR_HEIGHTS_M:
             if h not in self.error_at_height and state.alt_agl_m <= h:
                 self.error_at_height[h] = error

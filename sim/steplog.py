@@ -41,6 +41,7 @@ class StepLog:
         self.part_rows = part_rows
         self._names: tuple[str, ...] = ()
         self._dtypes: tuple[np.dtype, ...] = ()
+        self._text_columns: list[str] = []
         self._rows: list[tuple] = []
         self._part = 0
         self.rows_written = 0
@@ -52,6 +53,7 @@ class StepLog:
         if not self._names:
             self._names = tuple(row)
             self._dtypes = tuple(_dtype_of(v) for v in row.values())
+            self._text_columns = [name for name, dtype in zip(self._names, self._dtypes) if dtype == object]
         elif tuple(row) != self._names:
             raise ValueError(f"step log row has the columns {tuple(row)}, the log {self._names}: every row must "
                              f"carry the first row's columns, in its order")
@@ -70,7 +72,9 @@ class StepLog:
         name = f"part-{self._part:05d}.parquet"
         tmp = self.directory / f".{name}.tmp"
         try:
-            pq.write_table(table, tmp)
+            # Dictionary encoding only for the text columns (phase, source): on float columns it finds no
+            # repeats, and trying costs half the write time.
+            pq.write_table(table, tmp, use_dictionary=self._text_columns)
             os.replace(tmp, self.directory / name)
         except OSError as exc:
             self.failed = exc

@@ -35,6 +35,7 @@ reported once on stderr.
 """
 from __future__ import annotations
 
+import functools
 import ipaddress
 import math
 import socket
@@ -264,28 +265,42 @@ class GeodeticTracker:
             d = self.FD_STEP_RAD
             xy = self._xy(lat, lon, h)
             J = np.column_stack([(self._xy(lat + d, lon, h) - xy) / d, (self._xy(lat, lon + d, h) - xy) / d])
-            self._J_inv = np.linalg.inv(J)
+            self._J_inv = tuple(np.linalg.inv(J).ravel().tolist())
             self._last_lat_lon = (lat, lon)
             return lat, lon, h
-        h = self.frame.elevation_m - float(p_runway_m[2])
-        target = np.asarray(p_runway_m[:2], dtype=float)
+        x_m, y_m, z_m = np.asarray(p_runway_m, dtype=float).tolist()
+        h = self.frame.elevation_m - z_m
+        j00, j01, j10, j11 = self._J_inv
+        forward = self.frame.runway_from_geodetic_xyz
         lat, lon = self._last_lat_lon
         for _ in range(self.MAX_STEPS):
-            err = target - self._xy(lat, lon, h)
-            if math.hypot(err[0], err[1]) < self.TOLERANCE_M:
+            x_now, y_now, _ = forward(lat_rad=lat, lon_rad=lon, h_m=h)
+            ex, ey = x_m - x_now, y_m - y_now
+            if math.hypot(ex, ey) < self.TOLERANCE_M:
                 self._last_lat_lon = (lat, lon)
                 return lat, lon, h
-            dlat, dlon = self._J_inv @ err
-            lat, lon = lat + dlat, lon + dlon
+            lat, lon = lat + (j00 * ex + j01 * ey), lon + (j10 * ex + j11 * ey)
         lat, lon, h = self.frame.geodetic_from_runway(p_runway_m)
         self._last_lat_lon = (lat, lon)
         return lat, lon, h
 
 
+@functools.lru_cache(maxsize=None)
+def _upper_triangle_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.triu_indices(n)
+
+
 def _cov_upper_triangle(cov: np.ndarray) -> list[float]:
     """Row-major upper triangle (diagonal included) of a square matrix, as MAVLink covariance fields want."""
-    n = cov.shape[0]
-    return [float(cov[i, j]) for i in range(n) for j in range(i, n)]
+    return cov[_upper_triangle_index(cov.shape[0])].tolist()
+
+
+def _nav_cov_upper_triangle(cov_p_ned_m2: np.ndarray) -> list[float]:
+    """LOCAL_POSITION_NED_COV.covariance: the position block of the 9 x 9 (position, velocity, acceleration)
+    covariance, its other entries NaN (not estimated), as the row-major upper triangle."""
+    cov = np.full((NAV_COV_STATES, NAV_COV_STATES), np.nan)
+    cov[:3, :3] = cov_p_ned_m2
+    return _cov_upper_triangle(cov)
 
 
 @dataclass(frozen=True)
@@ -333,6 +348,8 @@ class TelemetryWriter:
         self.frame = runway_frame
         self.control_rate_hz = control_rate_hz
         self._periods = {name: control_rate_hz // rate for name, rate in self.params.rates_hz().items()}
+        # No periodic stream is due on a control tick that is not a multiple of this (the periods' gcd).
+        self._any_due_period = math.gcd(*self._periods.values())
         self._R_runway_to_ned = runway_frame.R_ned_to_runway.T
         self._geodetic = GeodeticTracker(runway_frame)
         self.camera = camera
@@ -387,6 +404,8 @@ class TelemetryWriter:
         k = int(round(state.t_s * self.control_rate_hz))
         t_s = state.t_s
         self._last = (t_s, phase, nav.source)
+        if k % self._any_due_period:
+            return
         if self._due("heartbeat_rate_hz", control_tick=k):
             self._heartbeat(t_s=t_s, phase=phase)
         if self._due("sys_status_rate_hz", control_tick=k):
@@ -545,17 +564,17 @@ class TelemetryWriter:
 
     def _nav_cov(self, *, nav: NavEstimate, t_s: float) -> None:
         p_ned, v_ned, cov_p_ned = self._nav_ned(nav)
-        cov = np.full((NAV_COV_STATES, NAV_COV_STATES), np.nan)  # velocity and acceleration: not estimated
-        cov[:3, :3] = cov_p_ned
         estimator = mavlink.MAV_ESTIMATOR_TYPE_MOCAP if nav.source == "truth" else mavlink.MAV_ESTIMATOR_TYPE_VISION
         nan = float("nan")
         self._send(self._mav.local_position_ned_cov_encode(
             int(round(nav.t_s * 1e6)), estimator, *(float(v) for v in p_ned), *(float(v) for v in v_ned),
-            nan, nan, nan, _cov_upper_triangle(cov)), t_s=t_s)
+            nan, nan, nan, _nav_cov_upper_triangle(cov_p_ned)), t_s=t_s)
 
     def _estimator_status(self, *, nav: NavEstimate, t_s: float) -> None:
         _p, _v, cov_p_ned = self._nav_ned(nav)
-        horiz_sigma_m = math.sqrt(max(0.0, float(np.linalg.eigvalsh(cov_p_ned[:2, :2]).max())))
+        # The larger eigenvalue of the symmetric 2 x 2 horizontal block [[a, b], [b, c]], in closed form.
+        a, b, c = float(cov_p_ned[0, 0]), float(cov_p_ned[0, 1]), float(cov_p_ned[1, 1])
+        horiz_sigma_m = math.sqrt(max(0.0, 0.5 * (a + c) + math.hypot(0.5 * (a - c), b)))
         vert_sigma_m = math.sqrt(max(0.0, float(cov_p_ned[2, 2])))
         flags = (mavlink.ESTIMATOR_ATTITUDE | mavlink.ESTIMATOR_VELOCITY_HORIZ | mavlink.ESTIMATOR_VELOCITY_VERT
                  | mavlink.ESTIMATOR_POS_HORIZ_REL | mavlink.ESTIMATOR_POS_HORIZ_ABS | mavlink.ESTIMATOR_POS_VERT_ABS
