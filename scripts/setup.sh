@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Set up marker-autoland on a fresh Debian machine with Python 3.11: the EGL/Mesa system
-# libraries for headless rendering (installed with apt-get when missing, as root or via sudo),
-# then a virtual environment in .venv with the package and its test extras.
+# libraries for headless rendering and OSMesa, its fallback (installed with apt-get when missing,
+# as root or via sudo), then a virtual environment in .venv with the package and its test extras.
 # Safe to run again: it only does what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need=()
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri; do
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then
