@@ -35,7 +35,7 @@ def main() -> None:
                            overrides=(f"camera.width={w}", f"camera.height={h}", "camera.rate_hz=20",
                                       f"sim.max_time_s={args.seconds}"))
         with tempfile.TemporaryDirectory() as d:
-            sim = Simulation(sc, out_dir=Path(d))
+            sim = Simulation(sc, out_dir=Path(d), time_stages=True)
             w0, c0 = time.perf_counter(), time.process_time()
             s = sim.run(stop=StopFlag()).summary
             wall, cpu = time.perf_counter() - w0, time.process_time() - c0

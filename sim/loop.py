@@ -47,13 +47,21 @@ class RunResult:
     summary: dict
 
 
-class StageTimer:
-    """Wall time spent in each block of the loop (for the benchmark; a perf_counter call per lap)."""
+def _no_lap(name: str) -> None:
+    """The lap of a StageTimer that is off."""
 
-    def __init__(self) -> None:
+
+class StageTimer:
+    """Wall time spent in each block of the loop (for the benchmarks: a perf_counter call per lap; when not
+    ``enabled``, every lap is a no-op and ``seconds`` stays empty)."""
+
+    def __init__(self, *, enabled: bool = True) -> None:
+        self.enabled = enabled
         self.seconds: dict[str, float] = {}
 
     def start(self):
+        if not self.enabled:
+            return _no_lap
         last = [time.perf_counter()]
         seconds = self.seconds
 
@@ -140,9 +148,10 @@ class Simulation:
     """The blocks of one run, wired in the order of the block diagram."""
 
     def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None,
-                 video: bool = False, renderer_pool=None):
+                 video: bool = False, renderer_pool=None, time_stages: bool = False):
         """``renderer_pool``: a :class:`sim.camera.pool.RendererPool` to take the camera renderer from (and
-        leave it open in) instead of building one for this run alone."""
+        leave it open in) instead of building one for this run alone.  ``time_stages``: record the wall time
+        of each block of the loop in ``self.timer.seconds`` (the benchmarks do)."""
         self.scenario = scenario
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
@@ -210,7 +219,7 @@ class Simulation:
         self._vision_result = None   # the latest frame's VisionResult
         self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
         self._last_frame_t_s = -math.inf  # capture time of the latest frame vision processed
-        self.timer = StageTimer()
+        self.timer = StageTimer(enabled=time_stages)
         self._nav = None             # the latest NavEstimate
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
                                                  options=telemetry)
