@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -29,6 +30,11 @@ def gl_pose_from_cv(R_cam_to_world: np.ndarray, p_cam_world_m: np.ndarray) -> np
     pose[:3, :3] = R_cam_to_world @ np.diag([1.0, -1.0, -1.0])
     pose[:3, 3] = p_cam_world_m
     return pose
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
 
 
 @dataclass(frozen=True)
@@ -51,7 +57,9 @@ class PinholeCamera:
         return cls(width_px=params.width, height_px=params.height, fov_h_deg=params.fov_deg,
                    p_cam_body_m=(params.mount_x_m, params.mount_y_m, params.mount_z_m), pitch_deg=params.pitch_deg)
 
-    @property
+    # Derived quantities are computed once per camera (the pose code asks for them thousands of times per
+    # run); cached arrays are read-only, as the camera itself is immutable.
+    @cached_property
     def fx_px(self) -> float:
         return 0.5 * self.width_px / math.tan(math.radians(self.fov_h_deg) / 2.0)
 
@@ -63,13 +71,13 @@ class PinholeCamera:
     def fov_v_deg(self) -> float:
         return math.degrees(2.0 * math.atan(0.5 * self.height_px / self.fy_px))
 
-    @property
+    @cached_property
     def K(self) -> np.ndarray:
-        return np.array([[self.fx_px, 0.0, self.width_px / 2.0],
-                         [0.0, self.fy_px, self.height_px / 2.0],
-                         [0.0, 0.0, 1.0]])
+        return _read_only(np.array([[self.fx_px, 0.0, self.width_px / 2.0],
+                                    [0.0, self.fy_px, self.height_px / 2.0],
+                                    [0.0, 0.0, 1.0]]))
 
-    @property
+    @cached_property
     def R_cam_to_body(self) -> np.ndarray:
         """Columns: the camera's x, y, z axes in body axes.
 
@@ -81,7 +89,7 @@ class PinholeCamera:
         z_cam = np.array([math.cos(th), 0.0, -math.sin(th)])
         x_cam = np.array([0.0, 1.0, 0.0])
         y_cam = np.cross(z_cam, x_cam)
-        return np.column_stack([x_cam, y_cam, z_cam])
+        return _read_only(np.column_stack([x_cam, y_cam, z_cam]))
 
     def pose_in_runway(self, *, R_body_to_runway: np.ndarray, p_body_runway_m: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
