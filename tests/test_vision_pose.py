@@ -94,3 +94,23 @@ def test_nees_is_chi2_3(method_idx):
     a, b = stats.chi2.ppf([0.025, 0.975], 3)
     inside = np.mean((nees >= a) & (nees <= b))
     assert 0.91 <= inside <= 0.99, inside
+
+
+def test_analytic_pose_jacobian_matches_central_differences():
+    """The fix's covariance and the ground-ray Gauss-Newton use the analytic projection Jacobian; it must equal
+    the finite-difference derivative of the projection itself, for position and for the rotation perturbation."""
+    from vision.pose import _jacobian, _jacobian_numeric, _rotvec_to_R
+
+    rng = np.random.default_rng(7)
+    K = np.array([[554.3, 0.0, 320.0], [0.0, 554.3, 240.0], [0.0, 0.0, 1.0]])
+    R_look_along_x = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # cam z along runway x
+    for _ in range(10):
+        R0 = _rotvec_to_R(rng.normal(size=3) * 0.2) @ R_look_along_x
+        p0 = np.array([-rng.uniform(20.0, 400.0), rng.uniform(-30.0, 30.0), -rng.uniform(2.0, 40.0)])
+        P = np.array([p0 + R0 @ np.array([rng.uniform(-20, 20), rng.uniform(-10, 10), rng.uniform(20, 300)])
+                      for _ in range(int(rng.integers(2, 9)))])
+        for with_rotation in (False, True):
+            analytic = _jacobian(K, R0, p0, P, with_rotation=with_rotation)
+            numeric = _jacobian_numeric(K, R0, p0, P, with_rotation=with_rotation)
+            assert analytic.shape == numeric.shape
+            np.testing.assert_allclose(analytic, numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())

@@ -60,13 +60,46 @@ def _project(K: np.ndarray, R_cam_to_runway: np.ndarray, p_cam: np.ndarray, P: n
 
 
 def _jacobian(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
-    """d(uv, flattened)/d(dtheta, p) by central differences; R = exp(dtheta) R0 (runway-frame perturbation)."""
+    """d(uv, flattened)/d(dtheta, p), analytic; R = exp(dtheta) R0 is a runway-frame perturbation.
+
+    With v = P - p and pc = R^T v (camera frame), u = fx pc_x / pc_z + cx, v = fy pc_y / pc_z + cy:
+
+        d(u, v)/d pc = [[fx / z, 0, -fx x / z^2], [0, fy / z, -fy y / z^2]]
+        d pc / d p = -R0^T,        d pc / d dtheta = R0^T [v]x   (exp(-[dtheta]x) v = v + v x dtheta)
+
+    Rows alternate u, v per marker, as ``_project(...).ravel()``.
+    """
+    V = P - p0                                   # (N, 3) camera-to-marker vectors, runway frame
+    pc = V @ R0                                  # rows: R0^T v
+    x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
+    fx, fy = K[0, 0], K[1, 1]
+    D = np.zeros((len(P), 2, 3))                 # d(u, v)/d pc per marker
+    D[:, 0, 0] = fx / z
+    D[:, 0, 2] = -fx * x / z ** 2
+    D[:, 1, 1] = fy / z
+    D[:, 1, 2] = -fy * y / z ** 2
+    DRt = D @ R0.T                               # d(u, v)/d v in runway axes: D R0^T
+    J_p = -DRt
+    if not with_rotation:
+        return J_p.reshape(2 * len(P), 3)
+    # [v]x as a matrix per marker: d(R0^T v')/d dtheta = R0^T [v]x
+    S = np.zeros((len(P), 3, 3))
+    S[:, 0, 1], S[:, 0, 2] = -V[:, 2], V[:, 1]
+    S[:, 1, 0], S[:, 1, 2] = V[:, 2], -V[:, 0]
+    S[:, 2, 0], S[:, 2, 1] = -V[:, 1], V[:, 0]
+    J_theta = DRt @ S
+    return np.concatenate([J_theta, J_p], axis=2).reshape(2 * len(P), 6)
+
+
+def _jacobian_numeric(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
+    """Central differences of ``_project``: the reference the analytic :func:`_jacobian` is tested against."""
     n_par = 6 if with_rotation else 3
     J = np.zeros((2 * len(P), n_par))
     h = 1e-6
     for k in range(n_par):
         dp = np.zeros(n_par)
         dp[k] = h * (1.0 if (with_rotation and k < 3) else max(1.0, float(np.linalg.norm(p0)) * 1e-3))
+
         def f(x):
             if with_rotation:
                 return _project(K, _rotvec_to_R(x[:3]) @ R0, p0 + x[3:], P).ravel()
