@@ -181,6 +181,7 @@ class MarkerNavEstimator:
         self.t_s: float | None = None
         self._imu: ImuSample | None = None
         self._airspeed: AirspeedSample | None = None
+        self._transition_cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
         self._weight_on_wheels = False
         self._still_since_s = math.nan   # start of the current stationary stretch of IMU samples
         self._still_accel_mps2 = np.zeros(3)  # specific force at its start
@@ -247,36 +248,53 @@ class MarkerNavEstimator:
         self._epochs = [_Epoch(t_s=prior.t_s, transition=None, x_prior=x.copy(), P_prior=P.copy())]
 
     # ------------------------------------------------------------------------------------------------
-    def _transition(self, *, dt_s: float, imu: ImuSample) -> _Transition:
-        """F, B, u, Q of the step over ``dt_s`` with ``imu`` held."""
-        f = np.asarray(imu.accel_body_mps2)
-        R, J = _attitude_jacobian(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=imu.yaw_runway_rad, f=f)
+    def _transition_constants(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The parts of F, B and Q that depend only on ``dt_s`` (F without the bias blocks, B, Q without the
+        attitude-dependent acceleration noise, phi_g), computed once per step length: every step has the
+        control period but the first."""
+        cached = self._transition_cache.get(dt_s)
+        if cached is not None:
+            return cached
         s, p = self.sensors, self.params
         F = np.eye(DIM_X)
         F[P_, V_] = np.eye(3) * dt_s
-        # p' = p + v dt + R (f - b_a) dt^2/2: the bias enters through the measured rotation.
-        F[P_, BA_] = -0.5 * dt_s ** 2 * R
-        F[V_, BA_] = -dt_s * R
         phi_g = math.exp(-dt_s / s.gps.bias_time_constant_s)
         F[BG_, BG_] = np.eye(3) * phi_g
         B = np.zeros((DIM_X, 3))
         B[P_] = np.eye(3) * 0.5 * dt_s ** 2
         B[V_] = np.eye(3) * dt_s
-        # u = R f_meas + g e_z: the measured specific force in the runway frame plus gravity.
-        u = (R @ f + np.array([0.0, 0.0, p.gravity_mps2])).reshape(3, 1)
-        # Sigma_u = R Sigma_f R^T + J Sigma_att J^T: accelerometer and attitude white noise seen in a.
-        sigma_u = self._accel_var * np.eye(3) + J @ np.diag(self._att_var) @ J.T
-        G = B[0:6]
         Q = np.zeros((DIM_X, DIM_X))
-        Q[0:6, 0:6] = G @ sigma_u @ G.T
         if p.accel_model_noise_mps2_per_rthz > 0.0:
-            Q[0:6, 0:6] += Q_continuous_white_noise(dim=2, dt=dt_s, spectral_density=p.accel_model_noise_mps2_per_rthz ** 2,
-                                                    block_size=3, order_by_dim=False)
+            Q[0:6, 0:6] = Q_continuous_white_noise(dim=2, dt=dt_s, spectral_density=p.accel_model_noise_mps2_per_rthz ** 2,
+                                                   block_size=3, order_by_dim=False)
         Q[BA_, BA_] = np.eye(3) * s.imu.accel_bias_walk_mps2_per_rts ** 2 * dt_s
         Q[BB_, BB_] = s.baro.bias_walk_m_per_rts ** 2 * dt_s
         # Gauss-Markov, exactly discretised: var(b') = phi^2 var(b) + sigma^2 (1 - phi^2) keeps sigma stationary.
         Q[BG_, BG_] = np.diag(self._gps_bias_var) * (1.0 - phi_g ** 2)
         Q[W_, W_] = np.eye(2) * p.wind_walk_mps_per_rts ** 2 * dt_s
+        for array in (F, B, Q):
+            array.flags.writeable = False
+        if len(self._transition_cache) >= 256:   # step lengths differ in their last bits (t = tick / rate)
+            self._transition_cache.clear()
+        cached = self._transition_cache[dt_s] = (F, B, Q, phi_g)
+        return cached
+
+    def _transition(self, *, dt_s: float, imu: ImuSample) -> _Transition:
+        """F, B, u, Q of the step over ``dt_s`` with ``imu`` held."""
+        f = np.asarray(imu.accel_body_mps2)
+        R, J = _attitude_jacobian(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=imu.yaw_runway_rad, f=f)
+        F0, B, Q0, _ = self._transition_constants(dt_s)
+        F = F0.copy()
+        # p' = p + v dt + R (f - b_a) dt^2/2: the bias enters through the measured rotation.
+        F[P_, BA_] = -0.5 * dt_s ** 2 * R
+        F[V_, BA_] = -dt_s * R
+        # u = R f_meas + g e_z: the measured specific force in the runway frame plus gravity.
+        u = (R @ f + np.array([0.0, 0.0, self.params.gravity_mps2])).reshape(3, 1)
+        # Sigma_u = R Sigma_f R^T + J Sigma_att J^T: accelerometer and attitude white noise seen in a.
+        sigma_u = self._accel_var * np.eye(3) + J @ np.diag(self._att_var) @ J.T
+        G = B[0:6]
+        Q = Q0.copy()
+        Q[0:6, 0:6] += G @ sigma_u @ G.T   # (+ the model noise already in Q0: IEEE addition commutes)
         return _Transition(F=F, B=B, u=u, Q=Q)
 
     def _predict(self, tr: _Transition) -> None:
