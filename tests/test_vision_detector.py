@@ -123,3 +123,21 @@ def test_deblurred_ellipse_removes_the_feature_blur_from_the_blob_moments():
     assert _deblurred_ellipse(a=3.0, b=1.0, angle_rad=0.2, blur_px=(1, 1)) == (3.0, 1.0, 0.2)
     # more blur than blob: the semi-axes stop at half a pixel, never imaginary
     assert min(_deblurred_ellipse(a=1.0, b=1.0, angle_rad=0.0, blur_px=(9, 9))[:2]) == pytest.approx(0.5)
+
+
+def test_noisy_pre_blur_widens_before_it_grows_taller():
+    # A far marker is 1-2 px tall: the box of a noisy frame stays one pixel tall while its width (up to 9 px)
+    # brings the residual noise down to 4.5 levels, and only then grows taller (odd sizes: no half-pixel shift).
+    from vision.detector import FeatureParams, feature_blur_px
+
+    rng = np.random.default_rng(3)
+    base = np.full((120, 160, 3), 120.0)
+    fp = FeatureParams()
+
+    def noisy(amp):
+        return np.clip(base + rng.uniform(-amp, amp, base.shape), 0, 255).astype(np.uint8)
+
+    assert feature_blur_px(noisy(0.0), fp) == (fp.pre_blur_w_px, fp.pre_blur_h_px)
+    assert feature_blur_px(noisy(20.0), fp) == (9, 1)        # the renderer's noise condition (sigma 11.5)
+    w, h = feature_blur_px(noisy(45.0), fp)                  # the generator's strongest (sigma 26)
+    assert h > 1 and h % 2 == 1 and w % 2 == 1 and w <= fp.noisy_blur_max_w_px

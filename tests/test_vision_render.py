@@ -22,9 +22,9 @@ CONDITION_FILES = scenario_files(ROOT / "scenarios" / "conditions")  # not the e
 # them: measured on this renderer, found reliably only from ~30 m on (see vision/README.md).
 # Measured misses on these frames (of 14): lens flare (red ghosts over the markers) 6 (2 before the scene textures
 # got their own seed; the ghosts are drawn differently since), the 40 % occlusion file 2,
-# noise (the 5x5 pre-blur of noisy frames smears the 1-2 px tall markers at 150 m) 4.  Lens flare: 2 false
+# noise 0 (4 while noisy frames got a 5x5 pre-blur, which smeared the 1-2 px tall markers at 150 m).  Lens flare: 2 false
 # positives in the 4 frames even with the shape hint (ghost fragments of marker-like shape).
-ALLOWED_MISSES = {"lens_flare": 6, "occlusion": 2, "noise": 4}  # measured: lens flare 8 of 14 with the scene of texture_seed 0
+ALLOWED_MISSES = {"lens_flare": 6, "occlusion": 2}  # measured: lens flare 8 of 14 with the scene of texture_seed 0
 ALLOWED_FP = {"lens_flare": 2}
 GLARE_FAR = {"glare", "glare_below_15m"}   # the latter: glare once the camera is below 15 m (within ~110 m)
 

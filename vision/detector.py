@@ -129,7 +129,10 @@ class BlobParams:
     min_rect_minor_px: float = 4.0  # ... tested only where the semi-minor axis has this many pixels (small
                                     # pixelised ellipses are boxy; at 100 m a 5 m marker is 25 x 4 px)
     ring_px: int = 3                # width of the ring around a blob for the contrast test
-    min_sat_contrast: float = 20.0  # mean chroma (0-255) inside minus mean chroma of the ring
+    min_sat_contrast: float = 20.0  # mean chroma (0-255) inside minus mean chroma of the ring, at least ...
+    contrast_noise_k: float = 4.0   # ... and at least this many times the chroma feature's own noise (robust, see
+                                    # chroma_noise_dn): a blob cut out of pure noise by the chroma threshold has a
+                                    # ring contrast of 2-3 noise sigmas (measured on the generator's noise images)
     border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
                                     # so they are rejected (counted in MarkerDetector.last_rejected_border)
 
@@ -284,7 +287,13 @@ class FeatureParams:
     pre_blur_w_px: int = 3          # box filter before the features (sensor/uniform noise), width ...
     pre_blur_h_px: int = 1          # ... and height: 1 keeps the 1-2 px tall far markers' chroma
     noisy_sigma_dn: float = 5.5     # estimated pixel noise (8-bit levels) above which the image counts as noisy
-    noisy_blur_px: int = 5          # ... and gets a square box filter of this size instead (uniform noise)
+    noisy_residual_dn: float = 4.5  # ... and gets a larger box, of area (sigma / this)^2: a gray pixel's chroma (the
+                                    # range of 3 channels) exceeds 5.06 x the residual at a rate of 1e-3 (the
+                                    # background rate the calibration allows), 5.06 x 4.5 = 23 < the lowest chroma
+                                    # threshold (24)
+    noisy_blur_max_w_px: int = 9    # ... widened first, up to the width of a 5 m marker at 300 m (640 px, 60 deg),
+                                    # and made taller (odd heights) only beyond that: a far marker is a ground disc
+                                    # flattened to 1-2 px (40 % occluded: 1 px), a taller box averages it away
     noise_row_step: int = 4         # noise estimated on every 4th row (robust MAD of horizontal differences)
 
 
@@ -296,11 +305,35 @@ def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
     return float(1.4826 * np.median(np.abs(np.diff(g, axis=1))) / math.sqrt(2.0))
 
 
+def chroma_noise_dn(chroma: np.ndarray, *, lag_px: int, row_step: int) -> float:
+    """Robust noise of the chroma feature: 1.4826 MAD of horizontal differences ``lag_px`` apart / sqrt 2.
+
+    The lag reaches past the feature's box blur (whose outputs ``w`` apart share no input pixel), so noise
+    that the blur or the camera (JPEG, lens blur) made spatially correlated is not underestimated."""
+    c = chroma[::row_step].astype(np.int16)
+    if c.shape[1] <= lag_px:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(c[:, lag_px:] - c[:, :-lag_px])) / math.sqrt(2.0))
+
+
 def feature_blur_px(img: np.ndarray, params: FeatureParams) -> tuple[int, int]:
-    """(width, height) of the box filter :func:`color_features` applies to ``img`` before the features."""
-    if noise_sigma_dn(img, params) > params.noisy_sigma_dn:
-        return params.noisy_blur_px, params.noisy_blur_px
-    return params.pre_blur_w_px, params.pre_blur_h_px
+    """(width, height) of the box filter :func:`color_features` applies to ``img`` before the features.
+
+    Quiet images: ``pre_blur_w_px x pre_blur_h_px``.  Noisy ones: a box of ``(sigma / noisy_residual_dn)^2``
+    pixels (the residual noise of a box mean is sigma / sqrt(area)), one pixel tall while its width fits in
+    ``noisy_blur_max_w_px``, then 3, 5, ... tall; odd sizes only (an even box shifts the image by half a pixel).
+    """
+    sigma = noise_sigma_dn(img, params)
+    if sigma <= params.noisy_sigma_dn:
+        return params.pre_blur_w_px, params.pre_blur_h_px
+    area = (sigma / params.noisy_residual_dn) ** 2
+    w_max = params.noisy_blur_max_w_px
+    h = 1
+    while w_max * h < area:
+        h += 2
+    w = int(math.ceil(area / h))
+    w += 1 - w % 2
+    return max(params.pre_blur_w_px, min(w, w_max)), h
 
 
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
@@ -397,6 +430,8 @@ class MarkerDetector:
         hsv = color_features(img, self.params.features, blur_px=blur_px)
         sat = hsv[:, :, 1]
         h, w = img.shape[:2]
+        min_contrast = max(bp.min_sat_contrast, bp.contrast_noise_k * chroma_noise_dn(
+            sat, lag_px=blur_px[0] + 1, row_step=self.params.features.noise_row_step))
         max_area = bp.max_area_frac * full_w * full_h
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
@@ -443,9 +478,15 @@ class MarkerDetector:
                     continue
                 u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
                 if camera is not None and R_cam_to_runway is not None:
+                    # The marker's own ellipse lies between the thresholded blob's (cut where the blurred chroma
+                    # crosses the threshold: as narrow as the blur's plateau) and the blob with the whole box blur
+                    # taken out (its full support); either one matching the expected disc passes.
                     da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
                     why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=da,
                                                  b=db, ang=dang, radius_px=region.radius_px(color), a_size=a)
+                    if why and (da, db, dang) != (a, b, ang):
+                        why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a,
+                                                     b=b, ang=ang, radius_px=region.radius_px(color), a_size=a) and why
                     if why:
                         reject(why)
                         continue
@@ -459,7 +500,7 @@ class MarkerDetector:
                 s_in = cv2.mean(s_roi, mask=inner)[0]
                 s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
                 contrast = s_in - s_ring
-                if contrast < bp.min_sat_contrast:
+                if contrast < min_contrast:
                     reject("contrast")
                     continue
                 shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
