@@ -82,18 +82,23 @@ class VisionBlock:
             for i, m in enumerate(self.layout.markers) if ok[i])
         # Widen the windows by the estimate's own position uncertainty seen at the nearest marker.
         margin = self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[ok].min())
-        return DetectionHint(predicted=predicted, search_margin_px=margin)
+        return DetectionHint(predicted=predicted, search_margin_px=margin, camera=self.camera,
+                             R_body_to_runway=R_body_to_runway)
 
     def process(self, frame: CameraFrame, *, euler_rad: np.ndarray, nav: NavEstimate | None) -> VisionResult:
         """Detections and fix of one frame; ``euler_rad`` is the measured (roll, pitch, yaw vs the runway), never
         the truth."""
         euler_rad = np.asarray(euler_rad, dtype=float)
         R_body_to_runway = R_body_to_level(roll_rad=euler_rad[0], pitch_rad=euler_rad[1], yaw_rad=euler_rad[2])
+        # Every search, windowed or not, tests each blob against the shape of a ground disc seen at its pixel
+        # with the measured attitude (and, in a predicted window, against the predicted size): a fragment of a
+        # marker (a washed-out or cut one) has a biased centre.
+        shape_only = DetectionHint(camera=self.camera, R_body_to_runway=R_body_to_runway)
         hint = None if nav is None else self._hint(nav=nav, R_body_to_runway=R_body_to_runway)
-        detections = detect_markers(frame.image_rgb, hint=hint, t_s=frame.t_s)
+        detections = detect_markers(frame.image_rgb, hint=hint or shape_only, t_s=frame.t_s)
         if hint is not None and not detections:
-            detections = detect_markers(frame.image_rgb, t_s=frame.t_s)  # lost the track: search the whole frame
-            hint = None
+            detections = detect_markers(frame.image_rgb, hint=shape_only, t_s=frame.t_s)  # lost the track: search
+            hint = None                                                                   # the whole frame
         fix = estimate_pose(detections, self.camera, self.layout, attitude=R_body_to_runway)
         if fix is not None and fix.method == "ground_rays":
             fix = self._with_attitude_uncertainty(fix=fix, detections=detections, euler_rad=euler_rad)
