@@ -246,3 +246,33 @@ def test_navigation_overlay_draws_this_frames_detections_the_estimate_and_the_ph
     draw_navigation_overlay(stale, frame, vision_result=SimpleNamespace(t_s=0.95, detections=(det,)), nav=None,
                             camera=None, phase="approach")
     assert not (stale == DRAW_COLORS_BGR["red"]).all(axis=2).any()          # an older frame's detections: not drawn
+
+
+def test_camera_lean_pass_and_readback_draw_pyrenders_own_image():
+    # sim/camera/renderer.py replaces pyrender's per-frame draw loop (_flat_forward_pass) and its read-back
+    # (_read_color_only, rows read top first); the pixels must stay exactly those of pyrender's own code.
+    import pyrender
+
+    sc = scenario_with("imaging.occlusion=0.4", "faults.objects=['red_car', 'blue_tarpaulin']", width=160, height=120)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r:
+        inner = r._renderer._renderer
+        assert r.flat_forward_pass and r.color_only_readback
+        states = [approach_state(sc, distance_m=d, roll_deg=4.0) for d in (400.0, 90.0, 25.0)]
+        ours = [r.render(st, conditions=()).image_rgb.copy() for st in states]
+        r.set_layer_visible("markers", False)
+        ours_hidden = r.render(states[1], conditions=()).image_rgb.copy()
+        r.set_layer_visible("markers", True)
+        inner._pack_invert_supported = False            # the read-back without GL_MESA_pack_invert
+        assert all(np.array_equal(r.render(st, conditions=()).image_rgb, o) for st, o in zip(states, ours))
+        lean_pass, lean_read = inner._forward_pass, inner._read_main_framebuffer
+        inner._forward_pass = inner._pyrender_forward_pass
+        inner._read_main_framebuffer = pyrender.Renderer._read_main_framebuffer.__get__(inner)
+        try:
+            theirs = [r.render(st, conditions=()).image_rgb for st in states]
+            r.set_layer_visible("markers", False)
+            theirs_hidden = r.render(states[1], conditions=()).image_rgb
+        finally:
+            inner._forward_pass, inner._read_main_framebuffer = lean_pass, lean_read
+    for o, t in zip(ours + [ours_hidden], theirs + [theirs_hidden]):
+        assert np.array_equal(o, t)
+    assert not np.array_equal(ours[1], ours_hidden)

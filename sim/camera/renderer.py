@@ -8,7 +8,11 @@ off, and reads back only the colour buffer: pyrender 0.1.45 has no
 colour-only flag and always reads and linearises the depth buffer, which costs
 more than the rasterisation itself on Mesa's software rasteriser, so
 :func:`_install_color_only_readback` replaces that one read-back method on our
-renderer instance (nothing in site-packages is edited).
+renderer instance (nothing in site-packages is edited).  Its per-frame draw
+loop, which re-derives programs, uniform locations and GL state for every
+primitive in Python, is replaced the same way by :func:`_flat_forward_pass`,
+which issues the same draw with the state set once a frame; both keep the
+image bit for bit pyrender's (tests/test_camera_scene.py compares them).
 
 Draw order is fixed here too.  pyrender 0.1.45 draws opaque meshes sorted by the
 distance of their node's origin from the camera, and our static meshes all sit at
@@ -36,19 +40,44 @@ from vision.camera_model import PinholeCamera, gl_pose_from_cv
 def _read_color_only(self, scene, flags):
     """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth.
 
-    With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve.
+    With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve.  The rows
+    are read top row first (GL_MESA_pack_invert, where the driver has it) straight into a new array, so the
+    bottom-up OpenGL image needs no flipped copy; the pixels are the same either way.
     """
-    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGB,
-                           GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_PACK_ALIGNMENT,
+                           GL_READ_FRAMEBUFFER, GL_RGB, GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer,
+                           glPixelStorei, glReadPixels)
     width, height = self._main_fb_dims[0], self._main_fb_dims[1]
     if self._main_fb_ms != self._main_fb:
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
         glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
     glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
-    buf = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
-    color = np.frombuffer(buf, dtype=np.uint8).reshape((height, width, 3))
-    return np.ascontiguousarray(color[::-1]), None
+    color = np.empty((height, width, 3), dtype=np.uint8)
+    glPixelStorei(GL_PACK_ALIGNMENT, 1)      # rows of width * 3 bytes, no padding
+    inverted = _pack_invert(self, True)
+    try:
+        glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, color)
+    finally:
+        if inverted:
+            _pack_invert(self, False)
+    return (color if inverted else color[::-1].copy()), None
+
+
+GL_PACK_INVERT_MESA = 0x8758   # GL_MESA_pack_invert: glReadPixels returns the rows top to bottom
+
+
+def _pack_invert(renderer, on: bool) -> bool:
+    """Switch GL_MESA_pack_invert on or off; False (and nothing done) where the driver lacks the extension."""
+    from OpenGL.GL import glPixelStorei
+    supported = getattr(renderer, "_pack_invert_supported", None)
+    if supported is None:
+        from OpenGL.GL import GL_EXTENSIONS, GL_NUM_EXTENSIONS, glGetIntegerv, glGetStringi
+        names = {glGetStringi(GL_EXTENSIONS, i) for i in range(int(glGetIntegerv(GL_NUM_EXTENSIONS)))}
+        supported = renderer._pack_invert_supported = b"GL_MESA_pack_invert" in names
+    if supported:
+        glPixelStorei(GL_PACK_INVERT_MESA, 1 if on else 0)
+    return supported
 
 
 # Layers from the top down: occluders and false objects stand on the runway, markers lie on the paint, the
@@ -77,6 +106,140 @@ def _install_color_only_readback(offscreen) -> bool:
     if inner is None or not hasattr(inner, "_read_main_framebuffer") or not hasattr(inner, "_main_fb_ms"):
         return False
     inner._read_main_framebuffer = types.MethodType(_read_color_only, inner)
+    return True
+
+
+class _Draw:
+    """What drawing one primitive takes, looked up once: its program, uniform locations, material values."""
+
+    __slots__ = ("primitive", "program", "program_id", "loc_V", "loc_P", "loc_cam_pos", "loc_M", "loc_texture",
+                 "texture", "material", "material_key", "count", "instances")
+
+
+def _plan_draw(renderer, primitive, flags):
+    """The _Draw of ``primitive`` under ``flags``, or None where pyrender's own pass must draw it.
+
+    Only what our scene holds is planned: opaque metallic-roughness materials, filled triangles, at most a
+    base-colour texture.  pyrender compiles the program here if it has not yet (its own code).
+    """
+    import pyrender
+    from OpenGL.GL import glGetUniformLocation, glUniform1fv, glUniform3fv, glUniform4fv
+    from pyrender.constants import GLTF, ProgramFlags, TexFlags
+    material = primitive.material
+    if (not isinstance(material, pyrender.MetallicRoughnessMaterial) or material.alphaMode == "BLEND"
+            or material.wireframe or primitive.mode == GLTF.POINTS or primitive.indices is None
+            or material.tex_flags & ~TexFlags.BASE_COLOR or primitive._vaid is None):
+        return None
+    program = renderer._get_primitive_program(primitive, flags, ProgramFlags.USE_MATERIAL)
+    pid = program._program_id
+    d = _Draw()
+    d.primitive, d.program, d.program_id = primitive, program, pid
+    d.loc_V, d.loc_P, d.loc_cam_pos, d.loc_M = (glGetUniformLocation(pid, n) for n in ("V", "P", "cam_pos", "M"))
+    d.texture = material.baseColorTexture if material.tex_flags & TexFlags.BASE_COLOR else None
+    d.loc_texture = glGetUniformLocation(pid, "material.base_color_texture")
+    if d.texture is not None and (d.loc_texture == -1 or d.texture._texid is None):
+        return None
+    # the material uniforms pyrender sets (its set_uniform skips those the compiler optimised away)
+    d.material = []
+    for name, setter, value in (("emissive_factor", glUniform3fv, material.emissiveFactor),
+                                ("base_color_factor", glUniform4fv, material.baseColorFactor),
+                                ("metallic_factor", glUniform1fv, material.metallicFactor),
+                                ("roughness_factor", glUniform1fv, material.roughnessFactor)):
+        loc = glGetUniformLocation(pid, "material." + name)
+        if loc != -1:
+            d.material.append((setter, loc, np.atleast_1d(np.asarray(value, dtype=np.float32)).copy()))
+    d.material_key = b"".join(v.tobytes() for _, _, v in d.material)
+    d.count = primitive.indices.size
+    d.instances = 1 if primitive.poses is None else len(primitive.poses)
+    return d
+
+
+def _flat_forward_pass(self, scene, flags, seg_node_map=None):
+    """Replacement for pyrender.Renderer._forward_pass on our renderer: the same GL draw, less Python.
+
+    pyrender 0.1.45 re-derives, per primitive and frame, the shader program (a dict of defines), every
+    uniform location, the material uniforms and a dozen pieces of GL state that are the same for all our
+    primitives; at 6 draw calls that is about 1 ms of Python a frame, as much as the rasteriser spends on the
+    sky and the markers.  Here the state is set once a frame, the program and uniform locations are looked
+    up once per primitive (:func:`_plan_draw`), and each draw binds its program (when it changes), model
+    matrix, vertex array and texture.  The GL state at every draw is the one pyrender's pass leaves (opaque
+    blending GL_ONE/GL_ZERO, filled polygons, no face culling, multisampling on, its depth test), so the
+    image is bit for bit pyrender's.  Anything else (other flags, a primitive we do not plan) goes to
+    pyrender's own pass.
+    """
+    from OpenGL.GL import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_CULL_FACE, GL_DEPTH_BUFFER_BIT, GL_FILL,
+                           GL_FRONT_AND_BACK, GL_MULTISAMPLE, GL_ONE, GL_PROGRAM_POINT_SIZE, GL_TEXTURE0, GL_TRUE,
+                           GL_UNSIGNED_INT, GL_ZERO, glActiveTexture, glBindTexture, glBindVertexArray,
+                           glBlendFunc, glClear, glClearColor, glDisable, glDrawElementsInstanced, glEnable, glFlush,
+                           glPolygonMode, glUniform1i, glUniform3fv, glUniformMatrix4fv, glUseProgram)
+    if flags != self._flat_pass_flags or seg_node_map is not None:
+        return self._pyrender_forward_pass(scene, flags, seg_node_map)
+    draws = []
+    for node in self._sorted_mesh_nodes(scene):
+        if not node.mesh.is_visible:
+            continue
+        pose = scene.get_pose(node)
+        for primitive in node.mesh.primitives:
+            d = self._flat_draws.get(primitive)
+            if d is None or d.program._program_id != d.program_id:
+                d = self._flat_draws[primitive] = _plan_draw(self, primitive, flags)
+                if d is None:
+                    del self._flat_draws[primitive]
+                    return self._pyrender_forward_pass(scene, flags, seg_node_map)
+            draws.append((d, pose))
+
+    self._configure_forward_pass_viewport(flags)
+    glClearColor(*scene.bg_color)
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT)
+    glEnable(GL_MULTISAMPLE)
+    glEnable(GL_BLEND)
+    glBlendFunc(GL_ONE, GL_ZERO)
+    glPolygonMode(GL_FRONT_AND_BACK, GL_FILL)
+    glDisable(GL_CULL_FACE)
+    glDisable(GL_PROGRAM_POINT_SIZE)
+    V, P = self._get_camera_matrices(scene)
+    cam_pos = np.asarray(scene.get_pose(scene.main_camera_node)[:3, 3], dtype=np.float32)
+    current = None
+    material_set = {}     # program -> the material values its uniforms hold this frame
+    for d, pose in draws:
+        if d.program_id != current:
+            current = d.program_id
+            glUseProgram(current)
+            if current not in material_set:
+                glUniformMatrix4fv(d.loc_V, 1, GL_TRUE, V)
+                glUniformMatrix4fv(d.loc_P, 1, GL_TRUE, P)
+                if d.loc_cam_pos != -1:
+                    glUniform3fv(d.loc_cam_pos, 1, cam_pos)
+        glUniformMatrix4fv(d.loc_M, 1, GL_TRUE, pose)
+        if material_set.get(current) != d.material_key:
+            for setter, loc, value in d.material:
+                setter(loc, 1, value)
+            material_set[current] = d.material_key
+        glBindVertexArray(d.primitive._vaid)
+        if d.texture is not None:
+            glActiveTexture(GL_TEXTURE0)
+            glBindTexture(d.texture.tex_type, d.texture._texid)
+            glUniform1i(d.loc_texture, 0)
+        glDrawElementsInstanced(d.primitive.mode, d.count, GL_UNSIGNED_INT, None, d.instances)
+    glBindVertexArray(0)
+    if current is not None:
+        glUseProgram(0)
+    glFlush()
+    return self._read_main_framebuffer(scene, flags)
+
+
+def _install_flat_forward_pass(offscreen, flags) -> bool:
+    """Draw ``flags`` renders of this OffscreenRenderer with :func:`_flat_forward_pass`; False if not possible."""
+    import pyrender
+    inner = getattr(offscreen, "_renderer", None)
+    needed = ("_forward_pass", "_configure_forward_pass_viewport", "_get_camera_matrices", "_get_primitive_program",
+              "_sorted_mesh_nodes", "_read_main_framebuffer")
+    if inner is None or not all(hasattr(inner, n) for n in needed):
+        return False
+    inner._pyrender_forward_pass = inner._forward_pass
+    inner._flat_pass_flags = flags | pyrender.RenderFlags.OFFSCREEN   # OffscreenRenderer.render adds OFFSCREEN
+    inner._flat_draws = {}
+    inner._forward_pass = types.MethodType(_flat_forward_pass, inner)
     return True
 
 
@@ -185,6 +348,7 @@ class CameraRenderer:
         self._renderer = make_offscreen_renderer(width_px=camera.width, height_px=camera.height)
         self.color_only_readback = _install_color_only_readback(self._renderer)
         _install_draw_order(self._renderer, draw_order)
+        self.flat_forward_pass = _install_flat_forward_pass(self._renderer, self._flags)
         if camera.antialiasing_samples == 1 and self.color_only_readback:
             self._renderer.render(self._scene, flags=self._flags)   # creates the framebuffers
             _disable_multisampling(self._renderer)
