@@ -41,27 +41,29 @@ def _read_color_only(self, scene, flags):
     """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth.
 
     With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve.  The rows
-    are read top row first (GL_MESA_pack_invert, where the driver has it) straight into a new array, so the
-    bottom-up OpenGL image needs no flipped copy; the pixels are the same either way.
+    are read top row first (GL_MESA_pack_invert, where the driver has it), so the bottom-up OpenGL image
+    needs no flipped copy, and as RGBA, the colour buffer's own layout, which Mesa copies as it is (its
+    RGBA-to-RGB packing took twice as long as OpenCV's); the pixels are the same either way.
     """
-    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_PACK_ALIGNMENT,
-                           GL_READ_FRAMEBUFFER, GL_RGB, GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer,
-                           glPixelStorei, glReadPixels)
+    import cv2
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGBA,
+                           GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
     width, height = self._main_fb_dims[0], self._main_fb_dims[1]
     if self._main_fb_ms != self._main_fb:
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
         glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
     glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
-    color = np.empty((height, width, 3), dtype=np.uint8)
-    glPixelStorei(GL_PACK_ALIGNMENT, 1)      # rows of width * 3 bytes, no padding
+    rgba = np.empty((height, width, 4), dtype=np.uint8)
     inverted = _pack_invert(self, True)
     try:
-        glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, color)
+        glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba)
     finally:
         if inverted:
             _pack_invert(self, False)
-    return (color if inverted else color[::-1].copy()), None
+    if not inverted:
+        return np.ascontiguousarray(rgba[::-1, :, :3]), None
+    return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB), None
 
 
 GL_PACK_INVERT_MESA = 0x8758   # GL_MESA_pack_invert: glReadPixels returns the rows top to bottom
