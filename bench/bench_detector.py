@@ -151,9 +151,10 @@ def pose_from_detector(photos, detector):
               f"        {len(b):2d}/{n:<3d} {eb[0]:7.2f} {eb[1]:6.2f} {eb[2]:6.2f}")
 
 
-def render_bench(seed: int, frames_per_file: int = 6):
+def render_bench(seed: int, frames_per_file: int = 6, overrides: tuple[str, ...] = ()):
     """On the project's renderer: recall and FP per frame per condition file (no hint / shape hint / full hint),
-    median detector ms per 640x480 frame on the full frame and with the hint."""
+    median detector ms per 640x480 frame on the full frame and with the hint.  ``overrides`` (``--set`` style,
+    e.g. ``camera.antialiasing_samples=1``) apply to every condition file."""
     from sim.camera.renderer import CameraRenderer
     from vision.detector import DetectionHint
     from vision.evaluate import score_image
@@ -161,11 +162,12 @@ def render_bench(seed: int, frames_per_file: int = 6):
     det = MarkerDetector()
     rng = np.random.default_rng(seed)
     t_full, t_hint = [], []
-    print("\n== project renderer, 640x480, glide path 20-250 m + flare, pose jitter; found/required, FP per frame")
+    print(f"\n== project renderer, 640x480, glide path 20-250 m + flare, pose jitter, {frames_per_file} frames per file"
+          + (f", {' '.join(overrides)}" if overrides else "") + "; found/required, FP per frame")
     print("  condition          no hint          camera+attitude   + predicted (1 m, 0.5 deg off)")
     root = Path(__file__).resolve().parents[1]
     for f in scenario_files(root / "scenarios" / "conditions"):   # not the envelopes beside them
-        sc = load_scenario(f)
+        sc = load_scenario(f, overrides=overrides)
         cam = PinholeCamera.from_params(sc.camera)
         acc = [[0, 0, 0] for _ in range(3)]
         with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(int(rng.integers(2**31)))) as r:
@@ -205,8 +207,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="a third of the images")
     ap.add_argument("--render-only", action="store_true", help="only the project-renderer part (needs OpenGL)")
+    ap.add_argument("--frames", type=int, default=6, help="frames per condition file in the project-renderer part")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override for the project-renderer part, e.g. camera.antialiasing_samples=1 "
+                         "(repeatable)")
     a = ap.parse_args(argv)
-    render_bench(a.seed)
+    render_bench(a.seed, frames_per_file=a.frames, overrides=tuple(a.overrides))
     if a.render_only:
         return
     rng = np.random.default_rng(a.seed)
