@@ -1,20 +1,33 @@
-"""Milliseconds per camera frame: render only, conditions only, and both, at 640x480 and 1280x720.
+"""Milliseconds per camera frame: render only, conditions only, and both, at 640x480, 1280x720 and 1280x960.
 
 Usage (from the repository root)::
 
     PYOPENGL_PLATFORM=egl .venv/bin/python bench/bench_render.py [--frames 100] [--conditions glare noise ...]
+                                                                  [--stages] [--sizes 640x480 ...] [--set K=V ...]
 
 Frames are taken along the nominal approach from 300 m to 20 m before the
 threshold (the aircraft flies at the approach airspeed, so motion_blur has
 real motion).  Prints the median and 90th percentile over the frames.  The
-numbers depend on the machine's load: Mesa's software rasteriser uses all
-cores.
+numbers depend on the machine's load (printed before and after): Mesa's
+software rasteriser uses all cores (``LP_NUM_THREADS`` threads, default one
+per core), so on a 2-core machine with other work a frame can take twice as
+long as on an idle one.
+
+``--stages`` splits the plain render (no conditions) into its stages, with a
+glFinish after each so that the rasteriser's threads are done: Python and GL
+submission on the calling thread (``submit``), rasterisation of the scene
+(``raster``), the 4x MSAA resolve blit (``resolve``) and the read-back into the
+returned array (``read``); then, for the same frames, the raster time with
+each scene layer hidden in turn (what that layer costs).  The synchronisation
+adds a little; ``total`` is the sum as measured this way.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +40,14 @@ from sim.camera_params import CONDITION_CHOICES  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
 
-def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...]) -> dict[str, tuple[float, float]]:
-    sc = load_scenario(None, overrides=(f"camera.width={width}", f"camera.height={height}",
-                                        "imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12"))
+def _scenario(width: int, height: int, overrides: tuple[str, ...]):
+    return load_scenario(None, overrides=(f"camera.width={width}", f"camera.height={height}",
+                                          "imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12", *overrides))
+
+
+def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...],
+          overrides: tuple[str, ...] = ()) -> dict[str, tuple[float, float]]:
+    sc = _scenario(width, height, overrides)
     states = [approach_state(sc, distance_m=d) for d in np.linspace(300.0, 20.0, frames)]
     out: dict[str, list[float]] = {"render": [], "conditions": [], "render+conditions": []}
     with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
@@ -49,22 +67,92 @@ def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...]) 
     return {k: (1e3 * float(np.median(v)), 1e3 * float(np.percentile(v, 90))) for k, v in out.items()}
 
 
+def stages(*, width: int, height: int, frames: int, overrides: tuple[str, ...] = ()) -> tuple[dict, dict]:
+    """Median ms of each stage of render_view, and median raster ms with each layer hidden (see the docstring)."""
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER,
+                           glBindFramebuffer, glBlitFramebuffer, glFinish)
+    sc = _scenario(width, height, overrides)
+    states = [approach_state(sc, distance_m=d) for d in np.linspace(300.0, 20.0, frames)]
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
+        inner = r._renderer._renderer
+        read = inner._read_main_framebuffer
+        mark: dict[str, float] = {}
+
+        def timed_read(self, scene, flags):
+            mark["submitted"] = time.perf_counter()
+            glFinish()
+            mark["rastered"] = time.perf_counter()
+            fb_ms = self._main_fb_ms
+            if fb_ms != self._main_fb:
+                w, h = self._main_fb_dims
+                glBindFramebuffer(GL_READ_FRAMEBUFFER, fb_ms)
+                glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
+                glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+                glFinish()
+            mark["resolved"] = time.perf_counter()
+            self._main_fb_ms = self._main_fb      # resolved already: the read-back only reads
+            try:
+                return read(scene, flags)
+            finally:
+                self._main_fb_ms = fb_ms
+
+        inner._read_main_framebuffer = types.MethodType(timed_read, inner)
+        poses = [r.camera.pose_in_runway(R_body_to_runway=st.R_body_to_runway, p_body_runway_m=st.p_runway_m)
+                 for st in states]
+        r.render_view(R_cam_to_runway=poses[0][0], p_cam_runway_m=poses[0][1])
+        out: dict[str, list[float]] = {k: [] for k in ("submit", "raster", "resolve", "read", "total")}
+        hidden: dict[str, list[float]] = {layer: [] for layer in r.layers}
+        for R, p in poses:
+            t0 = time.perf_counter()
+            r.render_view(R_cam_to_runway=R, p_cam_runway_m=p)
+            t1 = time.perf_counter()
+            out["submit"].append(mark["submitted"] - t0)
+            out["raster"].append(mark["rastered"] - mark["submitted"])
+            out["resolve"].append(mark["resolved"] - mark["rastered"])
+            out["read"].append(t1 - mark["resolved"])
+            out["total"].append(t1 - t0)
+            for layer in hidden:
+                r.set_layer_visible(layer, False)
+                r.render_view(R_cam_to_runway=R, p_cam_runway_m=p)
+                r.set_layer_visible(layer, True)
+                hidden[layer].append(mark["rastered"] - mark["submitted"])
+    med = {k: 1e3 * float(np.median(v)) for k, v in out.items()}
+    return med, {k: 1e3 * float(np.median(v)) for k, v in hidden.items()}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--conditions", nargs="*", default=None, choices=CONDITION_CHOICES,
                     help="conditions to time together (default: each one separately, then all but motion_blur)")
+    ap.add_argument("--sizes", nargs="*", default=["640x480", "1280x720", "1280x960"], metavar="WxH")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override, e.g. camera.antialiasing_samples=1 (repeatable)")
+    ap.add_argument("--stages", action="store_true",
+                    help="only the plain render, split into stages, and the raster cost of each layer")
     args = ap.parse_args(argv)
+    sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes]
+    overrides = tuple(args.overrides)
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
+          f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}" + (f"; {' '.join(overrides)}" if overrides else ""))
+    if args.stages:
+        for width, height in sizes:
+            med, hidden = stages(width=width, height=height, frames=args.frames, overrides=overrides)
+            print(f"--- {width}x{height}, {args.frames} frames, median ms: " + "  ".join(f"{k} {v:.2f}" for k, v in med.items()))
+            print("    raster with one layer hidden: " + "  ".join(f"-{k} {v:.2f}" for k, v in hidden.items()))
+        print(f"load average after: {os.getloadavg()[0]:.2f}")
+        return 0
     if args.conditions is not None:
         sets = [tuple(args.conditions)]
     else:
         sets = [(c,) for c in CONDITION_CHOICES] + [tuple(c for c in CONDITION_CHOICES if c != "motion_blur")]
-    for width, height in ((640, 480), (1280, 720)):
+    for width, height in sizes:
         print(f"--- {width}x{height}, {args.frames} frames along the approach; median / p90 ms per frame")
         for conds in sets:
-            res = bench(width=width, height=height, frames=args.frames, conditions=conds)
+            res = bench(width=width, height=height, frames=args.frames, conditions=conds, overrides=overrides)
             cells = "  ".join(f"{k} {m:6.2f} / {p:6.2f}" for k, (m, p) in res.items())
             print(f"{'+'.join(conds):<40s} {cells}", flush=True)
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
 
