@@ -405,10 +405,10 @@ class JSBSimAircraft:
             omega_body_radps=block[12:15], accel_body_mps2=block[9:12],
             airspeed_mps=vt_fps * FT_TO_M, alpha_rad=alpha, beta_rad=beta, alt_agl_m=h_agl_ft * FT_TO_M,
             wind_runway_mps=block[6:9],
-            gear_names=self.gear_names, weight_on_wheels=tuple(get() != 0.0 for get in self._get_wow),
-            gear_force_body_N=tuple(-force() * LBF_TO_N for force in self._gear_z_force),
-            structure_contacts=tuple(name for name, get in zip(self.structure_names, self._get_structure_wow)
-                                     if get() != 0.0),
+            gear_names=self.gear_names, weight_on_wheels=tuple([get() != 0.0 for get in self._get_wow]),
+            gear_force_body_N=tuple([-force() * LBF_TO_N for force in self._gear_z_force]),
+            structure_contacts=tuple([name for name, get in zip(self.structure_names, self._get_structure_wow)
+                                      if get() != 0.0]),
             elevator_pos_rad=elevator, aileron_pos_rad=aileron, rudder_pos_rad=rudder, flap_pos_deg=flap_deg,
             throttle_norm=throttle, mass_kg=mass_kg,
         )

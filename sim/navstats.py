@@ -28,13 +28,14 @@ class NavigationStats:
         self.max_error_m = 0.0
 
     def observe(self, *, state, nav, frame, vision, acquired: bool) -> None:
-        error = nav.p_runway_m - state.p_runway_m
-        self.max_error_m = max(self.max_error_m, math.hypot(*error.tolist()))
+        (nx, ny, nz), (x, y, z) = nav.p_runway_m.tolist(), state.p_runway_m.tolist()
+        error = (nx - x, ny - y, nz - z)
+        self.max_error_m = max(self.max_error_m, math.hypot(*error))
         for h in ERROR_HEIGHTS_M:
             if h not in self.error_at_height and state.alt_agl_m <= h:
-                self.error_at_height[h] = error
+                self.error_at_height[h] = np.array(error)
         if self.error_at_touchdown is None and state.any_weight_on_wheels:
-            self.error_at_touchdown = error
+            self.error_at_touchdown = np.array(error)
         self.last_detections, self.last_fix = -1, False
         if frame is not None:
             self.frames += 1
