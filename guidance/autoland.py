@@ -79,7 +79,8 @@ def wheel_height_m(*, nav: NavEstimate, main_gear_body_m) -> float:
     cr, sr = math.cos(nav.roll_rad), math.sin(nav.roll_rad)
     cp, sp = math.cos(nav.pitch_rad), math.sin(nav.pitch_rad)
     # z (down) component of R_body_to_level @ p for each gear point.
-    lowest_z = max(-sp * x + sr * cp * y + cr * cp * z for x, y, z in np.asarray(main_gear_body_m).tolist())
+    rows = main_gear_body_m.tolist() if isinstance(main_gear_body_m, np.ndarray) else main_gear_body_m
+    lowest_z = max([-sp * x + sr * cp * y + cr * cp * z for x, y, z in rows])
     return nav.alt_agl_m - lowest_z
 
 
@@ -120,6 +121,7 @@ class AutolandGuidance:
         self._tan_glide_slope = math.tan(math.radians(p.glide_slope_deg))
         self._course_inf_rad = math.radians(p.course_inf_deg)
         self._max_bank_rad = math.radians(p.max_bank_deg)
+        self._main_gear_rows = tuple(tuple(row) for row in np.asarray(self.main_gear_body_m, dtype=float).tolist())
 
     # ------------------------------------------------------------------------------------------------
     def _enter(self, *, to: Phase, t_s: float, condition: str, detail: str = "") -> None:
@@ -152,7 +154,7 @@ class AutolandGuidance:
         dt = self.dt_s
         t = nav.t_s
         x, y, _ = nav.p_runway_m.tolist()
-        h_wheel = wheel_height_m(nav=nav, main_gear_body_m=self.main_gear_body_m)
+        h_wheel = wheel_height_m(nav=nav, main_gear_body_m=self._main_gear_rows)
         vx, vy, vz = nav.v_runway_mps.tolist()
         p_radps, q_radps, r_radps = nav.omega_body_radps.tolist()
         v_ground = max(1.0, math.hypot(vx, vy))
