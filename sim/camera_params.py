@@ -37,6 +37,10 @@ class CameraParams:
     mount_z_m: float = param(0.05, unit="m", lo=-5.0, hi=5.0, doc="camera position below the CG, body z")
     antialiasing_samples: int = param(4, unit="", choices=(1, 4),
                                       doc="samples per pixel: 1 (fast on the software rasteriser) or 4 (pyrender's MSAA)")
+    antialiasing_region: str = param("full", unit="", choices=("full", "markers"),
+                                     doc="where the 4 samples apply: markers = the box around the markers in view "
+                                         "(exactly the full-frame pixels there, 1 sample elsewhere: about half the "
+                                         "cost on the software rasteriser), full = the whole frame")
     rate_hz: int = param(20, unit="Hz", lo=1, hi=120, doc="frame rate; must divide the simulation base rate")
     enabled: bool = param(False, unit="", doc="render camera frames in the loop")
     near_m: float = param(0.5, unit="m", lo=0.05, hi=10.0, doc="near clipping plane of the renderer")

@@ -253,10 +253,11 @@ def test_camera_lean_pass_and_readback_draw_pyrenders_own_image():
     # (_read_color_only, rows read top first); the pixels must stay exactly those of pyrender's own code.
     import pyrender
 
-    sc = scenario_with("imaging.occlusion=0.4", "faults.objects=['red_car', 'blue_tarpaulin']", width=160, height=120)
+    sc = scenario_with("imaging.occlusion=0.4", "faults.objects=['red_car', 'blue_tarpaulin']",
+                       "camera.antialiasing_region=full", width=160, height=120)
     with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r:
         inner = r._renderer._renderer
-        assert r.flat_forward_pass and r.color_only_readback
+        assert r.flat_forward_pass and r.color_only_readback and r.msaa_region == "full"
         states = [approach_state(sc, distance_m=d, roll_deg=4.0) for d in (400.0, 90.0, 25.0)]
         ours = [r.render(st, conditions=()).image_rgb.copy() for st in states]
         r.set_layer_visible("markers", False)
@@ -276,3 +277,39 @@ def test_camera_lean_pass_and_readback_draw_pyrenders_own_image():
     for o, t in zip(ours + [ours_hidden], theirs + [theirs_hidden]):
         assert np.array_equal(o, t)
     assert not np.array_equal(ours[1], ours_hidden)
+
+
+def test_camera_marker_box_is_the_full_frame_msaa_render_and_one_sample_outside():
+    from sim.camera.renderer import FULL_FRAME
+
+    common = ("imaging.occlusion=0.4", "faults.objects=['red_car', 'blue_tarpaulin']")
+    sc = {region: scenario_with(*common, f"camera.antialiasing_region={region}", width=320, height=240)
+          for region in ("markers", "full")}
+    sc1 = scenario_with(*common, "camera.antialiasing_samples=1", width=320, height=240)
+    poses = {"far": approach_state(sc1, distance_m=300.0), "mid": approach_state(sc1, distance_m=60.0, roll_deg=5.0),
+             "over the markers": approach_state(sc1, distance_m=-5.0),
+             "away": approach_state(sc1, distance_m=100.0, extra_pitch_deg=40.0)}
+    images = {}
+    for name, s in (("markers", sc["markers"]), ("full", sc["full"]), ("one", sc1)):
+        with CameraRenderer.from_scenario(s, rng=np.random.default_rng(1)) as r:
+            images[name] = {k: r.render(st, conditions=()).image_rgb for k, st in poses.items()}
+            if name == "markers":
+                assert r.msaa_region == "markers"
+                boxes = {k: r.marker_box_px(R_cam_to_runway=f.R_cam_to_runway, p_cam_runway_m=f.p_cam_runway_m)
+                         for k, f in ((k, r.render(st, conditions=())) for k, st in poses.items())}
+    assert boxes["over the markers"] is FULL_FRAME and boxes["away"] is None
+    for k, box in boxes.items():
+        got, full, one = images["markers"][k], images["full"][k], images["one"][k]
+        inside = np.zeros(got.shape[:2], bool)
+        if box is FULL_FRAME:
+            inside[:] = True
+        elif box is not None:
+            x0, y0, x1, y1 = box
+            assert 0 < (x1 - x0) * (y1 - y0) < 0.1 * inside.size, (k, box)
+            inside[y0:y1, x0:x1] = True
+        assert np.array_equal(got[inside], full[inside]), k
+        assert np.array_equal(got[~inside], one[~inside]), k
+        # the markers' own pixels (where the 1-sample and the 4-sample renders differ because of them) are inside
+    for k in ("far", "mid"):
+        differs = (images["full"][k] != images["one"][k]).any(axis=-1)
+        assert differs.any() and not np.array_equal(images["markers"][k], images["one"][k])

@@ -14,6 +14,18 @@ primitive in Python, is replaced the same way by :func:`_flat_forward_pass`,
 which issues the same draw with the state set once a frame; both keep the
 image bit for bit pyrender's (tests/test_camera_scene.py compares them).
 
+Anti-aliasing (``camera.antialiasing_samples`` and ``antialiasing_region``).
+pyrender renders with 4x MSAA, and on Mesa's software rasteriser the 4 samples
+and their resolve cost as much as the rest of the frame, while only the pixels
+that an edge crosses (0.4 to 3 % of a 640x480 approach frame) come out
+different from a 1-sample render.  With the region ``markers``
+the frame is drawn with 1 sample and then, inside the box around the drawn
+marker discs in view (:meth:`CameraRenderer.marker_box_px`), drawn again with
+4 samples under a scissor, and only that box is resolved: every pixel in the
+box is exactly the full-frame 4x pixel, every other one the 1-sample pixel.
+Where the box would cover more than half the frame, or a marker straddles the
+camera plane, the whole frame is rendered with 4 samples.
+
 Draw order is fixed here too.  pyrender 0.1.45 draws opaque meshes sorted by the
 distance of their node's origin from the camera, and our static meshes all sit at
 the origin, so the order falls back to the iteration order of the scene's Python
@@ -31,7 +43,7 @@ import numpy as np
 
 from sim.camera.conditions import ImagingPipeline
 from sim.camera.gl import RenderError, import_pyrender, make_offscreen_renderer
-from sim.camera.scene import SceneGeometry, build_scene_geometry
+from sim.camera.scene import DISC_SEGMENTS, SceneGeometry, build_scene_geometry
 from sim.camera_params import CameraParams, ImagingParams
 from sim.messages import AircraftState, CameraFrame, frozen_array
 from vision.camera_model import PinholeCamera, gl_pose_from_cv
@@ -40,7 +52,8 @@ from vision.camera_model import PinholeCamera, gl_pose_from_cv
 def _read_color_only(self, scene, flags):
     """Replacement for pyrender.Renderer._read_main_framebuffer: resolve the multisampled colour, read it, no depth.
 
-    With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve.  The rows
+    With multisampling off (``_main_fb_ms`` aliased to ``_main_fb``) there is nothing to resolve, with the
+    marker box (``_msaa_box``, see :func:`_flat_forward_pass`) only the box, over the 1-sample frame.  The rows
     are read top row first (GL_MESA_pack_invert, where the driver has it), so the bottom-up OpenGL image
     needs no flipped copy, and as RGBA, the colour buffer's own layout, which Mesa copies as it is (its
     RGBA-to-RGB packing took twice as long as OpenCV's); the pixels are the same either way.
@@ -49,10 +62,13 @@ def _read_color_only(self, scene, flags):
     from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGBA,
                            GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
     width, height = self._main_fb_dims[0], self._main_fb_dims[1]
-    if self._main_fb_ms != self._main_fb:
+    box = getattr(self, "_msaa_box", FULL_FRAME)       # see _flat_forward_pass
+    if self._main_fb_ms != self._main_fb and box is not None:
+        x0, y0, x1, y1 = (0, 0, width, height) if box is FULL_FRAME else box
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-        glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+        glBlitFramebuffer(x0, height - y1, x1, height - y0, x0, height - y1, x1, height - y0, GL_COLOR_BUFFER_BIT,
+                          GL_LINEAR)
     glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
     rgba = np.empty((height, width, 4), dtype=np.uint8)
     inverted = _pack_invert(self, True)
@@ -65,6 +81,10 @@ def _read_color_only(self, scene, flags):
         return np.ascontiguousarray(rgba[::-1, :, :3]), None
     return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB), None
 
+
+FULL_FRAME = "full frame"    # _msaa_box: 4 samples everywhere (None: nowhere; else a pixel box x0, y0, x1, y1)
+MSAA_BOX_MARGIN_PX = 2       # around the markers' projected outlines (a pixel they touch is in the box with 1 to spare)
+MSAA_BOX_MAX_FRACTION = 0.5  # a larger box costs more than the whole frame at 4 samples: render that instead
 
 GL_PACK_INVERT_MESA = 0x8758   # GL_MESA_pack_invert: glReadPixels returns the rows top to bottom
 
@@ -169,13 +189,10 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
     image is bit for bit pyrender's.  Anything else (other flags, a primitive we do not plan) goes to
     pyrender's own pass.
     """
-    from OpenGL.GL import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_CULL_FACE, GL_DEPTH_BUFFER_BIT, GL_FILL,
-                           GL_FRONT_AND_BACK, GL_MULTISAMPLE, GL_ONE, GL_PROGRAM_POINT_SIZE, GL_TEXTURE0, GL_TRUE,
-                           GL_UNSIGNED_INT, GL_ZERO, glActiveTexture, glBindTexture, glBindVertexArray,
-                           glBlendFunc, glClear, glClearColor, glDisable, glDrawElementsInstanced, glEnable, glFlush,
-                           glPolygonMode, glUniform1i, glUniform3fv, glUniformMatrix4fv, glUseProgram)
+    from OpenGL.GL import (GL_DRAW_FRAMEBUFFER, GL_SCISSOR_TEST, glBindFramebuffer, glDisable, glEnable, glFlush,
+                           glScissor)
     if flags != self._flat_pass_flags or seg_node_map is not None:
-        return self._pyrender_forward_pass(scene, flags, seg_node_map)
+        return _pyrender_full_frame_pass(self, scene, flags, seg_node_map)
     draws = []
     for node in self._sorted_mesh_nodes(scene):
         if not node.mesh.is_visible:
@@ -187,10 +204,50 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
                 d = self._flat_draws[primitive] = _plan_draw(self, primitive, flags)
                 if d is None:
                     del self._flat_draws[primitive]
-                    return self._pyrender_forward_pass(scene, flags, seg_node_map)
+                    return _pyrender_full_frame_pass(self, scene, flags, seg_node_map)
             draws.append((d, pose))
 
-    self._configure_forward_pass_viewport(flags)
+    self._configure_forward_pass_viewport(flags)      # binds the multisampled framebuffer, viewport, depth test
+    V, P = self._get_camera_matrices(scene)
+    cam_pos = np.asarray(scene.get_pose(scene.main_camera_node)[:3, 3], dtype=np.float32)
+    box = getattr(self, "_msaa_box", FULL_FRAME)
+    if box is FULL_FRAME or self._main_fb_ms == self._main_fb:
+        _issue_draws(scene, draws, V, P, cam_pos)
+    else:
+        # The whole frame with 1 sample, then the box again with 4 (the scissor also limits the clear); the
+        # read-back resolves the box over the 1-sample pixels.  Inside the box every pixel is that of a
+        # full-frame 4x render: each pixel's samples see the same triangles either way.
+        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
+        _issue_draws(scene, draws, V, P, cam_pos)
+        if box is not None:
+            x0, y0, x1, y1 = box
+            glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb_ms)
+            glEnable(GL_SCISSOR_TEST)
+            glScissor(x0, self._main_fb_dims[1] - y1, x1 - x0, y1 - y0)
+            try:
+                _issue_draws(scene, draws, V, P, cam_pos)
+            finally:
+                glDisable(GL_SCISSOR_TEST)
+    glFlush()
+    return self._read_main_framebuffer(scene, flags)
+
+
+def _pyrender_full_frame_pass(self, scene, flags, seg_node_map):
+    """pyrender's own forward pass (4 samples over the whole frame, as it knows no marker box)."""
+    box, self._msaa_box = getattr(self, "_msaa_box", FULL_FRAME), FULL_FRAME
+    try:
+        return self._pyrender_forward_pass(scene, flags, seg_node_map)
+    finally:
+        self._msaa_box = box
+
+
+def _issue_draws(scene, draws, V, P, cam_pos) -> None:
+    """Clear the bound framebuffer and issue ``draws`` (from :func:`_flat_forward_pass`) with pyrender's GL state."""
+    from OpenGL.GL import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_CULL_FACE, GL_DEPTH_BUFFER_BIT, GL_FILL,
+                           GL_FRONT_AND_BACK, GL_MULTISAMPLE, GL_ONE, GL_PROGRAM_POINT_SIZE, GL_TEXTURE0, GL_TRUE,
+                           GL_UNSIGNED_INT, GL_ZERO, glActiveTexture, glBindTexture, glBindVertexArray,
+                           glBlendFunc, glClear, glClearColor, glDisable, glDrawElementsInstanced, glEnable,
+                           glPolygonMode, glUniform1i, glUniform3fv, glUniformMatrix4fv, glUseProgram)
     glClearColor(*scene.bg_color)
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT)
     glEnable(GL_MULTISAMPLE)
@@ -199,10 +256,8 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
     glPolygonMode(GL_FRONT_AND_BACK, GL_FILL)
     glDisable(GL_CULL_FACE)
     glDisable(GL_PROGRAM_POINT_SIZE)
-    V, P = self._get_camera_matrices(scene)
-    cam_pos = np.asarray(scene.get_pose(scene.main_camera_node)[:3, 3], dtype=np.float32)
     current = None
-    material_set = {}     # program -> the material values its uniforms hold this frame
+    material_set = {}     # program -> the material values its uniforms hold in this pass
     for d, pose in draws:
         if d.program_id != current:
             current = d.program_id
@@ -226,8 +281,6 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
     glBindVertexArray(0)
     if current is not None:
         glUseProgram(0)
-    glFlush()
-    return self._read_main_framebuffer(scene, flags)
 
 
 def _install_flat_forward_pass(offscreen, flags) -> bool:
@@ -241,6 +294,7 @@ def _install_flat_forward_pass(offscreen, flags) -> bool:
     inner._pyrender_forward_pass = inner._forward_pass
     inner._flat_pass_flags = flags | pyrender.RenderFlags.OFFSCREEN   # OffscreenRenderer.render adds OFFSCREEN
     inner._flat_draws = {}
+    inner._msaa_box = FULL_FRAME
     inner._forward_pass = types.MethodType(_flat_forward_pass, inner)
     return True
 
@@ -278,6 +332,20 @@ def _delete_offscreen(offscreen) -> None:
     platform._egl_display = None
     offscreen._renderer = None
     offscreen._platform = None
+
+
+def _marker_outlines(geometry: SceneGeometry):
+    """(markers, points, 3) runway-frame vertices of each drawn marker disc, or None when no marker is drawn.
+
+    The markers primitive (sim/camera/scene.py) merges the discs, DISC_SEGMENTS + 1 vertices each; a disc's
+    image lies inside the hull of its vertices' images when they are all in front of the camera.
+    """
+    prims = [p for p in geometry.static if p.name == "markers"]
+    if not prims:
+        return None
+    pos = np.asarray(prims[0].positions_runway_m, dtype=np.float64)
+    per = DISC_SEGMENTS + 1
+    return pos.reshape(-1, per, 3) if len(pos) % per == 0 else pos[None]
 
 
 def _to_pyrender_mesh(pyrender, prim, textures: dict, texture_cache: dict):
@@ -354,6 +422,15 @@ class CameraRenderer:
         if camera.antialiasing_samples == 1 and self.color_only_readback:
             self._renderer.render(self._scene, flags=self._flags)   # creates the framebuffers
             _disable_multisampling(self._renderer)
+        # Where the 4 samples apply: "none", "full" or "markers" (camera.antialiasing_region; the marker box
+        # needs our own pass and read-back, without them pyrender renders the whole frame with 4).
+        self.msaa_region = "full"
+        self._marker_outlines = None
+        if camera.antialiasing_samples == 1 and self.color_only_readback:
+            self.msaa_region = "none"
+        elif camera.antialiasing_region == "markers" and self.flat_forward_pass and self.color_only_readback:
+            self.msaa_region = "markers"
+            self._marker_outlines = _marker_outlines(self.geometry)
 
     def rebind(self, rng: np.random.Generator) -> None:
         """Start a new run on this renderer: the imaging conditions draw from ``rng`` from now on."""
@@ -391,8 +468,43 @@ class CameraRenderer:
         sky_pose = np.eye(4)
         sky_pose[:3, 3] = p_cam_runway_m
         self._scene.set_pose(self._sky_node, sky_pose)
+        if self.msaa_region == "markers":
+            self._renderer._renderer._msaa_box = self.marker_box_px(R_cam_to_runway=R_cam_to_runway,
+                                                                    p_cam_runway_m=p_cam_runway_m)
         color, _depth = self._renderer.render(self._scene, flags=self._flags)
         return color
+
+    def marker_box_px(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray):
+        """The pixels rendered with 4 samples under ``camera.antialiasing_region = "markers"`` for this pose.
+
+        The box ``(x0, y0, x1, y1)`` (pixel columns x0..x1-1, rows y0..y1-1 from the top left) around the
+        drawn marker discs in view, visible or hidden, with MSAA_BOX_MARGIN_PX to spare; None when no marker is
+        in view (1 sample everywhere); FULL_FRAME when a marker straddles the camera plane (its outline does not
+        bound its image) or the box would exceed MSAA_BOX_MAX_FRACTION of the frame (4 samples everywhere).
+        """
+        pts = self._marker_outlines
+        if pts is None:
+            return None
+        pc = (pts - np.asarray(p_cam_runway_m)) @ np.asarray(R_cam_to_runway)     # camera axes, z forward
+        front = pc[..., 2] > 1e-3
+        if (front.any(axis=1) & ~front.all(axis=1)).any():
+            return FULL_FRAME
+        pc = pc[front.all(axis=1)]
+        if not len(pc):
+            return None
+        K = self.camera.K
+        u = K[0, 0] * pc[..., 0] / pc[..., 2] + K[0, 2]
+        v = K[1, 1] * pc[..., 1] / pc[..., 2] + K[1, 2]
+        w, h = self.params.width, self.params.height
+        x0 = int(np.clip(np.floor(u.min()) - MSAA_BOX_MARGIN_PX, 0, w))
+        x1 = int(np.clip(np.ceil(u.max()) + MSAA_BOX_MARGIN_PX, 0, w))
+        y0 = int(np.clip(np.floor(v.min()) - MSAA_BOX_MARGIN_PX, 0, h))
+        y1 = int(np.clip(np.ceil(v.max()) + MSAA_BOX_MARGIN_PX, 0, h))
+        if x1 <= x0 or y1 <= y0:
+            return None
+        if (x1 - x0) * (y1 - y0) > MSAA_BOX_MAX_FRACTION * w * h:
+            return FULL_FRAME
+        return x0, y0, x1, y1
 
     def render(self, state: AircraftState, *, conditions: tuple[str, ...] | None = None) -> CameraFrame:
         """The camera frame seen from the aircraft's true pose, under the scheduled imaging conditions.
