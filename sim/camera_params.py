@@ -37,7 +37,7 @@ class CameraParams:
     mount_z_m: float = param(0.05, unit="m", lo=-5.0, hi=5.0, doc="camera position below the CG, body z")
     antialiasing_samples: int = param(4, unit="", choices=(1, 4),
                                       doc="samples per pixel: 1 (fast on the software rasteriser) or 4 (pyrender's MSAA)")
-    antialiasing_region: str = param("full", unit="", choices=("full", "markers"),
+    antialiasing_region: str = param("markers", unit="", choices=("markers", "full"),
                                      doc="where the 4 samples apply: markers = the box around the markers in view "
                                          "(exactly the full-frame pixels there, 1 sample elsewhere: about half the "
                                          "cost on the software rasteriser), full = the whole frame")

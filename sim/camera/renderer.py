@@ -18,7 +18,7 @@ Anti-aliasing (``camera.antialiasing_samples`` and ``antialiasing_region``).
 pyrender renders with 4x MSAA, and on Mesa's software rasteriser the 4 samples
 and their resolve cost as much as the rest of the frame, while only the pixels
 that an edge crosses (0.4 to 3 % of a 640x480 approach frame) come out
-different from a 1-sample render.  With the region ``markers``
+different from a 1-sample render.  With the region ``markers`` (the default)
 the frame is drawn with 1 sample and then, inside the box around the drawn
 marker discs in view (:meth:`CameraRenderer.marker_box_px`), drawn again with
 4 samples under a scissor, and only that box is resolved: every pixel in the
