@@ -19,7 +19,10 @@ submission on the calling thread (``submit``), rasterisation of the scene
 (``raster``), the 4x MSAA resolve blit (``resolve``) and the read-back into the
 returned array (``read``); then, for the same frames, the raster time with
 each scene layer hidden in turn (what that layer costs).  The synchronisation
-adds a little; ``total`` is the sum as measured this way.
+adds a little; ``total`` is the sum as measured this way.  With
+``camera.antialiasing_region = markers`` (the default) the 1-sample pass is
+rasterised while the 4-sample box pass is submitted, so ``submit`` then holds
+part of the raster time; compare totals.
 """
 from __future__ import annotations
 
@@ -35,7 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sim.camera.approach import approach_state  # noqa: E402
-from sim.camera.renderer import CameraRenderer  # noqa: E402
+from sim.camera.renderer import FULL_FRAME, CameraRenderer  # noqa: E402
 from sim.camera_params import CONDITION_CHOICES  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
@@ -83,11 +86,13 @@ def stages(*, width: int, height: int, frames: int, overrides: tuple[str, ...] =
             glFinish()
             mark["rastered"] = time.perf_counter()
             fb_ms = self._main_fb_ms
-            if fb_ms != self._main_fb:
+            box = getattr(self, "_msaa_box", FULL_FRAME)      # camera.antialiasing_region = markers: the box only
+            if fb_ms != self._main_fb and box is not None:
                 w, h = self._main_fb_dims
+                x0, y0, x1, y1 = (0, 0, w, h) if box is FULL_FRAME else box
                 glBindFramebuffer(GL_READ_FRAMEBUFFER, fb_ms)
                 glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-                glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+                glBlitFramebuffer(x0, h - y1, x1, h - y0, x0, h - y1, x1, h - y0, GL_COLOR_BUFFER_BIT, GL_LINEAR)
                 glFinish()
             mark["resolved"] = time.perf_counter()
             self._main_fb_ms = self._main_fb      # resolved already: the read-back only reads
