@@ -89,3 +89,19 @@ def test_same_seed_same_vision_run_twice_in_one_process(tmp_path):
     assert a["navigation"]["frames_with_detections"] > 0
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     assert _step_log_bytes(tmp_path / "a") == _step_log_bytes(tmp_path / "b")
+
+
+def test_stage_timer_only_when_asked(tmp_path):
+    """The benchmarks' per-stage wall times: recorded with time_stages=True (and covering the run), nothing
+    otherwise; the flight is the same either way."""
+    from sim.loop import Simulation, StopFlag
+
+    sc = load_scenario(ROOT / "scenarios" / "nominal.toml", overrides=("sim.max_time_s=5",))
+    timed = Simulation(sc, out_dir=tmp_path / "timed", time_stages=True)
+    wall = timed.run(stop=StopFlag()).summary["wall_time_s"]
+    plain = Simulation(sc, out_dir=tmp_path / "plain")
+    plain.run(stop=StopFlag())
+    assert set(timed.timer.seconds) == {"aircraft", "navigation", "guidance", "logging"}
+    assert 0.3 * wall < sum(timed.timer.seconds.values()) <= wall
+    assert plain.timer.seconds == {}
+    assert (pd.read_parquet(tmp_path / "timed" / "steps").equals(pd.read_parquet(tmp_path / "plain" / "steps")))
