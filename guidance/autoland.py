@@ -75,12 +75,11 @@ def wheel_height_m(*, nav: NavEstimate, main_gear_body_m) -> float:
     """Height of the lowest main wheel above the runway, from the estimated attitude.
 
     ``main_gear_body_m``: the main-gear contact points relative to the CG, body axes (FRD), m, one (x, y, z)
-    row each (an array or a sequence of triples)."""
+    row each."""
     cr, sr = math.cos(nav.roll_rad), math.sin(nav.roll_rad)
     cp, sp = math.cos(nav.pitch_rad), math.sin(nav.pitch_rad)
     # z (down) component of R_body_to_level @ p for each gear point.
-    rows = main_gear_body_m.tolist() if isinstance(main_gear_body_m, np.ndarray) else main_gear_body_m
-    lowest_z = max([-sp * x + sr * cp * y + cr * cp * z for x, y, z in rows])
+    lowest_z = max([-sp * x + sr * cp * y + cr * cp * z for x, y, z in main_gear_body_m])
     return nav.alt_agl_m - lowest_z
 
 

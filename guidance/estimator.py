@@ -181,7 +181,7 @@ class MarkerNavEstimator:
         self.t_s: float | None = None
         self._imu: ImuSample | None = None
         self._airspeed: AirspeedSample | None = None
-        self._transition_cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._transition_cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._weight_on_wheels = False
         self._still_since_s = math.nan   # start of the current stationary stretch of IMU samples
         self._still_accel_mps2 = np.zeros(3)  # specific force at its start
@@ -248,9 +248,9 @@ class MarkerNavEstimator:
         self._epochs = [_Epoch(t_s=prior.t_s, transition=None, x_prior=x.copy(), P_prior=P.copy())]
 
     # ------------------------------------------------------------------------------------------------
-    def _transition_constants(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    def _transition_constants(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The parts of F, B and Q that depend only on ``dt_s`` (F without the bias blocks, B, Q without the
-        attitude-dependent acceleration noise, phi_g), computed once per step length: every step has the
+        attitude-dependent acceleration noise), computed once per step length: every step has the
         control period but the first."""
         cached = self._transition_cache.get(dt_s)
         if cached is not None:
@@ -276,14 +276,14 @@ class MarkerNavEstimator:
             array.flags.writeable = False
         if len(self._transition_cache) >= 256:   # step lengths differ in their last bits (t = tick / rate)
             self._transition_cache.clear()
-        cached = self._transition_cache[dt_s] = (F, B, Q, phi_g)
+        cached = self._transition_cache[dt_s] = (F, B, Q)
         return cached
 
     def _transition(self, *, dt_s: float, imu: ImuSample) -> _Transition:
         """F, B, u, Q of the step over ``dt_s`` with ``imu`` held."""
         f = np.asarray(imu.accel_body_mps2)
         R, J = _attitude_jacobian(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=imu.yaw_runway_rad, f=f)
-        F0, B, Q0, _ = self._transition_constants(dt_s)
+        F0, B, Q0 = self._transition_constants(dt_s)
         F = F0.copy()
         # p' = p + v dt + R (f - b_a) dt^2/2: the bias enters through the measured rotation.
         F[P_, BA_] = -0.5 * dt_s ** 2 * R

@@ -99,7 +99,7 @@ def test_nees_is_chi2_3(method_idx):
 def test_analytic_pose_jacobian_matches_central_differences():
     """The fix's covariance and the ground-ray Gauss-Newton use the analytic projection Jacobian; it must equal
     the finite-difference derivative of the projection itself, for position and for the rotation perturbation."""
-    from vision.pose import _jacobian, _jacobian_numeric, _rotvec_to_R
+    from vision.pose import _jacobian, _rotvec_to_R
 
     rng = np.random.default_rng(7)
     K = np.array([[554.3, 0.0, 320.0], [0.0, 554.3, 240.0], [0.0, 0.0, 1.0]])
@@ -114,3 +114,22 @@ def test_analytic_pose_jacobian_matches_central_differences():
             numeric = _jacobian_numeric(K, R0, p0, P, with_rotation=with_rotation)
             assert analytic.shape == numeric.shape
             np.testing.assert_allclose(analytic, numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())
+
+
+def _jacobian_numeric(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
+    """Central differences of vision.pose._project: the reference the analytic _jacobian is held to."""
+    from vision.pose import _project, _rotvec_to_R
+
+    n_par = 6 if with_rotation else 3
+    J = np.zeros((2 * len(P), n_par))
+    h = 1e-6
+    for k in range(n_par):
+        dp = np.zeros(n_par)
+        dp[k] = h * (1.0 if (with_rotation and k < 3) else max(1.0, float(np.linalg.norm(p0)) * 1e-3))
+
+        def f(x):
+            if with_rotation:
+                return _project(K, _rotvec_to_R(x[:3]) @ R0, p0 + x[3:], P).ravel()
+            return _project(K, R0, p0 + x, P).ravel()
+        J[:, k] = (f(dp) - f(-dp)) / (2 * dp[k])
+    return J

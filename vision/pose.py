@@ -82,30 +82,9 @@ def _jacobian(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
     J_p = -DRt
     if not with_rotation:
         return J_p.reshape(2 * len(P), 3)
-    # [v]x as a matrix per marker: d(R0^T v')/d dtheta = R0^T [v]x
-    S = np.zeros((len(P), 3, 3))
-    S[:, 0, 1], S[:, 0, 2] = -V[:, 2], V[:, 1]
-    S[:, 1, 0], S[:, 1, 2] = V[:, 2], -V[:, 0]
-    S[:, 2, 0], S[:, 2, 1] = -V[:, 1], V[:, 0]
-    J_theta = DRt @ S
+    # d(R0^T v')/d dtheta = R0^T [v]x, per marker
+    J_theta = DRt @ np.array([_skew(v) for v in V])
     return np.concatenate([J_theta, J_p], axis=2).reshape(2 * len(P), 6)
-
-
-def _jacobian_numeric(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
-    """Central differences of ``_project``: the reference the analytic :func:`_jacobian` is tested against."""
-    n_par = 6 if with_rotation else 3
-    J = np.zeros((2 * len(P), n_par))
-    h = 1e-6
-    for k in range(n_par):
-        dp = np.zeros(n_par)
-        dp[k] = h * (1.0 if (with_rotation and k < 3) else max(1.0, float(np.linalg.norm(p0)) * 1e-3))
-
-        def f(x):
-            if with_rotation:
-                return _project(K, _rotvec_to_R(x[:3]) @ R0, p0 + x[3:], P).ravel()
-            return _project(K, R0, p0 + x, P).ravel()
-        J[:, k] = (f(dp) - f(-dp)) / (2 * dp[k])
-    return J
 
 
 def _sigmas(dets, params: PoseParams) -> np.ndarray:
