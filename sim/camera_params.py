@@ -182,8 +182,9 @@ class ImagingParams:
                                      doc="lens_flare: fades to nothing when the sun is this far outside the view")
     motion_blur_exposure_s: float = param(0.02, unit="s", lo=0.0, hi=0.5,
                                           doc="motion_blur: exposure time, centred on the frame time")
-    motion_blur_max_samples: int = param(12, unit="", lo=2, hi=64,
-                                         doc="motion_blur: most sub-exposure samples averaged (one per pixel of motion)")
+    motion_blur_max_samples: int = param(16, unit="", lo=2, hi=64,
+                                         doc="motion_blur: most sub-exposure samples averaged (a power of two, "
+                                             "one per pixel of motion; a value between powers counts as the lower)")
     noise_amplitude_dn: float = param(20.0, unit="DN", lo=0.0, hi=128.0,
                                       doc="noise: amplitude a of uniform noise U(-a, a) in 8-bit levels "
                                           "(variance a**2 / 3)")

@@ -50,6 +50,16 @@ def test_camera_srgb_round_trip_is_exact():
     assert np.array_equal(gain_lut(1.0), np.arange(256, dtype=np.uint8))
 
 
+def test_camera_encode_is_the_exact_curve_but_for_16_bit_quantisation():
+    lin = np.random.default_rng(3).uniform(-0.1, 1.2, size=(200, 300, 3)).astype(np.float32)
+    lin[:50] *= np.float32(0.01)                       # plenty of near-black values, where the curve is steepest
+    c = np.clip(lin.astype(np.float64), 0.0, 1.0)
+    exact = np.round(255.0 * np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055))
+    diff = encode_linear(lin).astype(np.float64) - exact
+    assert np.abs(diff).max() <= 1.0
+    assert np.count_nonzero(diff) / diff.size < 0.01
+
+
 def test_camera_normal_leaves_the_frame_alone(rig):
     _, renderer, _, base = rig
     assert np.array_equal(apply(renderer, base, ("normal",)), base.image_rgb)
@@ -191,6 +201,42 @@ def test_camera_motion_blur_grows_with_the_motion(rig):
     dy = lambda im: np.mean(np.diff(im, axis=0) ** 2)
     dx = lambda im: np.mean(np.diff(im, axis=1) ** 2)
     assert dy(out) / dy(src) < 0.8 * dx(out) / dx(src)
+
+
+def _direct_blur(pipeline, lin, *, state, samples: int) -> np.ndarray:
+    """The plain mean of ``samples`` remaps of the frame along each pixel's sweep from A to B (the reference)."""
+    half = pipeline.imaging.motion_blur_exposure_s / 2.0
+    size = (lin.shape[1], lin.shape[0])
+    full = lambda m: cv2.resize(m.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+    ax, ay = (full(m) for m in pipeline.warp_to_mid_exposure(state=state, dt_s=-half))
+    bx, by = (full(m) for m in pipeline.warp_to_mid_exposure(state=state, dt_s=half))
+    acc = np.zeros_like(lin)
+    for j in range(samples):
+        a = (j + 0.5) / samples
+        acc += cv2.remap(lin, (1 - a) * ax + a * bx, (1 - a) * ay + a * by, cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+    return acc / samples
+
+
+@pytest.mark.parametrize("q_radps", [0.0, 0.5])
+def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps):
+    scenario, renderer, state, base = rig
+    moving = make_state(p_runway_m=state.p_runway_m, R_body_to_runway=state.R_body_to_runway,
+                        v_runway_mps=state.v_runway_mps, omega_body_radps=(0.0, q_radps, 0.0))
+    pipe = renderer.pipeline
+    lin = cv2.LUT(base.image_rgb, srgb_decode_lut())
+    extent = pipe.blur_extent_px(state=moving)
+    n = 2 ** math.ceil(math.log2(extent))
+    assert 2 <= n <= scenario.imaging.motion_blur_max_samples
+    fast = encode_linear(pipe._motion_blur(lin, state=moving)).astype(np.float64)
+    ref = encode_linear(_direct_blur(pipe, lin, state=moving, samples=n)).astype(np.float64)
+    m = int(math.ceil(extent))                       # the border strip, where the doubling replicates differently
+    err = np.abs(fast - ref)[m:-m, m:-m]
+    # measured at 320x240: mean 0.17 (q = 0) and 0.32 (q = 0.5) levels of 255, 99th percentile 1 and 5,
+    # against a blur that moves the frame by 0.7 and 2.6 levels on average
+    assert err.mean() < 0.5
+    assert np.percentile(err, 99) <= 8.0
+    assert np.abs(fast - base.image_rgb).mean() > 3.0 * err.mean()
 
 
 def test_camera_motion_blur_comes_from_the_flight_velocity_too(rig):

@@ -4,10 +4,11 @@ Each condition is a function of the image, the camera pose (and, for motion
 blur, the aircraft's motion), deterministic given the run's
 ``numpy.random.Generator``.  They are applied in the order listed in
 ``imaging.conditions``.  Physical ones work on linear radiance (sRGB decoded
-exactly with a look-up table); the pipeline converts between the encoded
-8-bit image and a float32 linear image only when the domain changes, and
-clips at 1.0 (the sensor's full well) only when it re-encodes, so stacked
-linear conditions combine as light does before the sensor.
+exactly with a look-up table, re-encoded through a 16-bit one); the
+pipeline converts between the encoded 8-bit image and a float32 linear image
+only when the domain changes, and clips at 1.0 (the sensor's full well) only
+when it re-encodes, so stacked linear conditions combine as light does before
+the sensor.
 
 ========================  ===================================================================
 condition                 what it does (parameters in ``[imaging]``)
@@ -30,7 +31,8 @@ motion_blur               average of the image warped to the camera poses during
                           motion_blur_exposure_s centred on the frame time, extrapolated from
                           the aircraft's true body rates and velocity; the warp treats the
                           scene as the ground plane z = 0 (and the sky as infinitely far),
-                          exact for everything but the occluder boxes
+                          exact for everything but the occluder boxes; 2**K sub-exposures
+                          summed by recursive doubling in K + 1 remaps
 noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
                           independently to every pixel and channel of the encoded image
                           (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped
@@ -40,6 +42,7 @@ occlusion                 real geometry (boxes) in the scene, see sim/camera/sce
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,11 +53,13 @@ from sim.camera_params import ImagingParams
 from vision.camera_model import PinholeCamera
 
 SRGB_KNEE_LINEAR = 0.0031308
+LINEAR_LEVELS = 65535        # linear radiance is quantised to 16 bits before the 8-bit sRGB encode
 GLARE_TINT = np.array([1.0, 0.97, 0.90], dtype=np.float32)   # the sun's reflection is slightly warm
 HALO_TINT = np.array([1.0, 0.95, 0.85], dtype=np.float32)
 GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated (it is smooth)
 FLARE_GRID_PX = 4            # ghosts computed every 4 px (soft-edged discs and rings)
 MOTION_GRID_PX = 8           # warp maps computed every 8 px (smooth except at the horizon, where both agree)
+HALO_REACH = 4.0             # flare halo computed out to 4 radii (exp(-16): 1e-7 of its peak)
 MIN_BLUR_PX = 0.25           # below this much image motion the frame is left sharp
 
 FLARE_PALETTES = {
@@ -89,15 +94,31 @@ def gain_lut(gain: float) -> np.ndarray:
     return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
 
 
+@functools.lru_cache(maxsize=1)
+def srgb_encode_lut16() -> np.ndarray:
+    """(65536,) uint8: the 8-bit sRGB code of each 16-bit linear level k / 65535 (exact piecewise curve).
+
+    IEC 61966-2-1: 12.92 x below the knee, 1.055 x**(1/2.4) - 0.055 above it.
+    """
+    lin = np.arange(LINEAR_LEVELS + 1, dtype=np.float64) / LINEAR_LEVELS
+    enc = np.where(lin <= SRGB_KNEE_LINEAR, 12.92 * lin, 1.055 * lin ** (1.0 / 2.4) - 0.055)
+    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+
+
 def encode_linear(lin: np.ndarray) -> np.ndarray:
-    """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1 (exact piecewise sRGB curve)."""
-    clipped = np.clip(lin, 0.0, 1.0)   # (cv2.min with a scalar would clip only the first channel)
-    powed = cv2.pow(clipped, 1.0 / 2.4)
-    out = cv2.convertScaleAbs(powed, alpha=1.055 * 255.0, beta=-0.055 * 255.0)
-    dark = clipped < SRGB_KNEE_LINEAR
-    if dark.any():
-        out[dark] = np.round(clipped[dark] * (12.92 * 255.0)).astype(np.uint8)
-    return out
+    """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1.
+
+    code = LUT16[round(clip(lin, 0, 1) x 65535)]
+
+    The radiance is quantised to 16 bits first, as a sensor's ADC would, then
+    encoded through the exact curve by table look-up (a third of the time of
+    evaluating the power law per pixel).  The 16-bit step moves a code only
+    where the radiance lies within 1/131070 of a rounding boundary of the
+    8-bit code: by one level, on a few pixels in a thousand near black.
+    """
+    flat = np.ascontiguousarray(lin).reshape(lin.shape[0], -1)
+    levels = cv2.multiply(flat, float(LINEAR_LEVELS), dtype=cv2.CV_16U)   # rounds, and saturates at 0 and 65535
+    return np.take(srgb_encode_lut16(), levels).reshape(lin.shape)
 
 
 @dataclass(frozen=True)
@@ -145,6 +166,7 @@ class ImagingPipeline:
         self._luts: dict[float, np.ndarray] = {}
         self._gradients: dict[float, np.ndarray] = {}
         self._noise_buf: np.ndarray | None = None
+        self._buffers: dict[str, np.ndarray] = {}
         self._K_inv = np.linalg.inv(camera.K)
         h, w = camera.height_px, camera.width_px
         self.shape = (h, w, 3)
@@ -294,24 +316,41 @@ class ImagingPipeline:
         h, w = self.camera.height_px, self.camera.width_px
         step = FLARE_GRID_PX
         hc, wc = h // step, w // step
-        uu, vv = np.meshgrid((np.arange(wc) + 0.5) * step, (np.arange(hc) + 0.5) * step)
+        uc = ((np.arange(wc) + 0.5) * step).astype(np.float32)     # coarse pixel centres
+        vc = ((np.arange(hc) + 0.5) * step).astype(np.float32)
         diag = math.hypot(w, h)
         centre = np.array([w / 2.0, h / 2.0])
-        acc = np.zeros((hc, wc, 3), dtype=np.float64)
+        acc = np.zeros((hc, wc, 3), dtype=np.float32)
         strength = self.imaging.flare_strength * vis
+
+        def window(p: np.ndarray, reach_px: float) -> tuple[slice, slice] | None:
+            """The coarse cells within reach_px of p (a disc's bounding box), None if none."""
+            i0, i1 = np.searchsorted(uc, [p[0] - reach_px, p[0] + reach_px])
+            j0, j1 = np.searchsorted(vc, [p[1] - reach_px, p[1] + reach_px])
+            return (slice(j0, j1), slice(i0, i1)) if i1 > i0 and j1 > j0 else None
+
+        def add(win: tuple[slice, slice], profile: np.ndarray, rgb) -> None:
+            acc[win] += profile[..., None] * np.asarray(rgb, dtype=np.float32)
+
+        # the halo: 2 s exp(-r**2 / r_h**2), cut where it is below 1e-7 of its peak (r > 4 r_h)
         halo_r = 0.06 * diag
-        rr2 = (uu - sun_uv[0]) ** 2 + (vv - sun_uv[1]) ** 2
-        acc += (2.0 * strength * np.exp(-rr2 / (halo_r ** 2)))[..., None] * HALO_TINT
+        win = window(sun_uv, HALO_REACH * halo_r)
+        if win is not None:
+            rr2 = (uc[win[1]][None, :] - sun_uv[0]) ** 2 + (vc[win[0]][:, None] - sun_uv[1]) ** 2
+            add(win, np.float32(2.0 * strength) * np.exp(rr2 * np.float32(-1.0 / halo_r ** 2)), HALO_TINT)
         for g in self.ghosts:
             p = centre + g.t_along * (sun_uv - centre)
             rad = g.radius_frac * diag
-            r = np.sqrt((uu - p[0]) ** 2 + (vv - p[1]) ** 2) / rad
+            win = window(p, rad)                  # both profiles are zero beyond r = 1
+            if win is None:
+                continue
+            r = np.sqrt((uc[win[1]][None, :] - p[0]) ** 2 + (vc[win[0]][:, None] - p[1]) ** 2) * np.float32(1.0 / rad)
             if g.ring:
                 prof = np.clip(1.0 - np.abs(r - 0.85) / 0.15, 0.0, 1.0)
             else:
                 prof = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
-            acc += (strength * g.weight * prof)[..., None] * np.asarray(g.rgb)
-        return cv2.resize(acc.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+            add(win, np.float32(strength * g.weight) * prof.astype(np.float32), g.rgb)
+        return cv2.resize(acc, (w, h), interpolation=cv2.INTER_LINEAR)
 
     def _lens_flare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
         flare = self.flare_map(R_cam_to_runway=R_cam_to_runway)
@@ -324,50 +363,105 @@ class ImagingPipeline:
         return self.camera.pose_in_runway(R_body_to_runway=R_body, p_body_runway_m=p_body)
 
     def warp_to_mid_exposure(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """cv2.remap maps (x, y; full resolution, pixel-index units) from the image ``dt_s`` off mid-exposure
-        to the mid-exposure image: pixel (i, j) of the image at mid + dt sees what the mid image shows at
-        (map_x[j, i], map_y[j, i]).  Ground plane z = 0 below the horizon, points at infinity above it."""
+        """Where each pixel of the image ``dt_s`` off mid-exposure looks in the mid-exposure image, on the
+        coarse grid of :meth:`_coarse_rays` (pixel-index units): pixel (i, j) of the image at mid + dt sees
+        what the mid image shows at (u[j, i], v[j, i]).  Ground plane z = 0 below the horizon, points at
+        infinity above it."""
         R0, p0 = self._camera_pose_at(state=state, dt_s=0.0)
         Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
-        d, (hc, wc) = self._coarse_rays(step_px=MOTION_GRID_PX, R_cam_to_runway=Rk)
+        d, _ = self._coarse_rays(step_px=MOTION_GRID_PX, R_cam_to_runway=Rk)
         ground = d[..., 2] > 1e-6
         t = np.where(ground, -pk[2] / np.where(ground, d[..., 2], 1.0), 0.0)
         pts_rel = np.where(ground[..., None], pk + t[..., None] * d - p0, d)   # ground: point - p0; sky: direction
         c = pts_rel @ R0                                                       # into camera-0 axes (R0^T x)
         K = self.camera.K
         z = np.maximum(c[..., 2], 1e-9)
-        u = K[0, 0] * c[..., 0] / z + K[0, 2] - 0.5
-        v = K[1, 1] * c[..., 1] / z + K[1, 2] - 0.5
+        return K[0, 0] * c[..., 0] / z + K[0, 2] - 0.5, K[1, 1] * c[..., 1] / z + K[1, 2] - 0.5
+
+    def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, float]:
+        """Two (H, W, 2) float32 maps: the exposure's mid-point offset M - x and its sweep D = B - A (pixels,
+        x then y), where A and B are where a pixel looks at the start and at the end of the exposure
+        (:meth:`warp_to_mid_exposure`), computed on the coarse grid and interpolated; and the largest |D|
+        (on the grid: interpolation does not exceed it)."""
+        half = self.imaging.motion_blur_exposure_s / 2.0
+        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
+        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
+        hc, wc = ax.shape
+        gx = (np.arange(wc) + 0.5) * MOTION_GRID_PX - 0.5
+        gy = (np.arange(hc) + 0.5) * MOTION_GRID_PX - 0.5
         size = (self.camera.width_px, self.camera.height_px)
-        map_x = cv2.resize(u.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
-        map_y = cv2.resize(v.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
-        return map_x, map_y
+        mid = np.stack([(ax + bx) / 2.0 - gx[None, :], (ay + by) / 2.0 - gy[:, None]], axis=-1).astype(np.float32)
+        sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
+        extent = math.sqrt(float(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2)))
+        return (cv2.resize(mid, size, interpolation=cv2.INTER_LINEAR),
+                cv2.resize(sweep, size, interpolation=cv2.INTER_LINEAR), extent)
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
-        half = self.imaging.motion_blur_exposure_s / 2.0
-        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
-        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
-        return float(np.sqrt((ax - bx) ** 2 + (ay - by) ** 2).max())
+        return self.blur_fields(state=state)[2]
+
+    def _buffer(self, name: str, *, channels: int) -> np.ndarray:
+        """A float32 (H, W, channels) work array kept between frames (fresh ones cost page faults)."""
+        buf = self._buffers.get(name)
+        if buf is None:
+            buf = np.empty((self.camera.height_px, self.camera.width_px, channels), dtype=np.float32)
+            self._buffers[name] = buf
+        return buf
+
+    def _pixel_grid(self) -> np.ndarray:
+        """(H, W, 2) float32: each pixel's own (x, y), the identity map of cv2.remap."""
+        if "grid" not in self._buffers:
+            h, w = self.camera.height_px, self.camera.width_px
+            xx, yy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+            self._buffers["grid"] = np.dstack([xx, yy])
+        return self._buffers["grid"]
 
     def _motion_blur(self, lin: np.ndarray, *, state) -> np.ndarray:
-        half = self.imaging.motion_blur_exposure_s / 2.0
-        if half <= 0.0:
+        """The mean of the mid-exposure image over the sweep, N = 2**K sub-exposures, by recursive doubling.
+
+        out(x) = 1/N sum_j I(M(x) + s_j D(x)),   s_j = (j + 1/2) / N - 1/2,   j = 0 .. N-1
+
+        A box of N samples is the convolution of K two-sample boxes with offsets
+        D/2, D/4, ..., D/N: the first level takes two remaps of the rendered
+        frame (at s = s_0 and s_0 + 1/2), each further level averages the
+        previous one with itself shifted by D / 2**l, one remap.  K + 1 remaps
+        instead of N.  What it costs in fidelity: the inner levels are resampled
+        once per outer level (each bilinear resampling softens sharp edges a
+        little) and their shifts use D where the sample lands rather than
+        where the pixel is (exact for a uniform sweep).  Against the direct
+        N-sample average the frame differs by 0.2-0.3 levels of 255 on average,
+        up to a few levels at sharp edges (tests/test_camera_conditions.py);
+        within a blur length of the image border the replicated border enters
+        once per level.  N is the smallest power of two with at most one pixel
+        between samples, at most motion_blur_max_samples.
+        """
+        if self.imaging.motion_blur_exposure_s <= 0.0:
             return lin
-        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
-        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
-        extent = float(cv2.magnitude(ax - bx, ay - by).max())
+        mid, sweep, extent = self.blur_fields(state=state)
         if extent < MIN_BLUR_PX:
             return lin
-        n = int(min(self.imaging.motion_blur_max_samples, max(2, math.ceil(extent) + 1)))
-        acc = np.zeros_like(lin)
-        for k in range(n):
-            a = k / (n - 1)
-            mx = cv2.addWeighted(ax, 1.0 - a, bx, a, 0.0)
-            my = cv2.addWeighted(ay, 1.0 - a, by, a, 0.0)
-            cv2.add(acc, cv2.remap(lin, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE), dst=acc)
-        acc *= np.float32(1.0 / n)
-        return acc
+        k_max = max(1, int(math.floor(math.log2(self.imaging.motion_blur_max_samples))))
+        levels = min(k_max, max(1, math.ceil(math.log2(max(extent, 1.0)))))
+        n = 2 ** levels
+        grid = self._pixel_grid()
+        cv2.add(mid, grid, dst=mid)             # M(x): where the pixel looks at mid-exposure
+        xy = self._buffer("map", channels=2)
+        warped, acc = self._buffer("warped", channels=4), self._buffer("acc", channels=4)
+
+        def warp(img: np.ndarray, *, base: np.ndarray, s: float, out: np.ndarray) -> np.ndarray:
+            cv2.scaleAdd(sweep, s, base, dst=xy)
+            return cv2.remap(img, xy, None, cv2.INTER_LINEAR, dst=out, borderMode=cv2.BORDER_REPLICATE)
+
+        # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
+        rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
+        s0 = 0.5 / n - 0.5
+        warp(rgba, base=mid, s=s0, out=acc)
+        cv2.add(acc, warp(rgba, base=mid, s=s0 + 0.5, out=warped), dst=acc)
+        for level in range(2, levels + 1):
+            cv2.add(acc, warp(acc, base=grid, s=0.5 ** level, out=warped), dst=acc)
+        out = cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB)
+        out *= np.float32(1.0 / n)
+        return out
 
     def _noise(self, img: np.ndarray) -> np.ndarray:
         a = self.imaging.noise_amplitude_dn
