@@ -226,14 +226,15 @@ def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps)
     pipe = renderer.pipeline
     lin = cv2.LUT(base.image_rgb, srgb_decode_lut())
     extent = pipe.blur_extent_px(state=moving)
-    n = 2 ** math.ceil(math.log2(extent))
-    assert 2 <= n <= scenario.imaging.motion_blur_max_samples
+    bands = pipe.blur_levels(pipe.blur_fields(state=moving)[2])
+    assert 2 ** len(bands) >= extent                  # the most-moving rows get at most 1 px between samples
+    assert all(a0 <= a1 and b1 <= b0 for (a0, b0), (a1, b1) in zip(bands, bands[1:]))   # nested levels
     fast = encode_linear(pipe._motion_blur(lin, state=moving)).astype(np.float64)
-    ref = encode_linear(_direct_blur(pipe, lin, state=moving, samples=n)).astype(np.float64)
+    ref = encode_linear(_direct_blur(pipe, lin, state=moving, samples=64)).astype(np.float64)
     m = int(math.ceil(extent))                       # the border strip, where the doubling replicates differently
     err = np.abs(fast - ref)[m:-m, m:-m]
-    # measured at 320x240: mean 0.17 (q = 0) and 0.32 (q = 0.5) levels of 255, 99th percentile 1 and 5,
-    # against a blur that moves the frame by 0.7 and 2.6 levels on average
+    # measured at 320x240: mean 0.11 (q = 0) and 0.21 (q = 0.5) levels of 255, 99th percentile 1 and 3,
+    # against a blur that moves the frame by 0.7 and 2.5 levels on average
     assert err.mean() < 0.5
     assert np.percentile(err, 99) <= 8.0
     assert np.abs(fast - base.image_rgb).mean() > 3.0 * err.mean()

@@ -31,8 +31,9 @@ motion_blur               average of the image warped to the camera poses during
                           motion_blur_exposure_s centred on the frame time, extrapolated from
                           the aircraft's true body rates and velocity; the warp treats the
                           scene as the ground plane z = 0 (and the sky as infinitely far),
-                          exact for everything but the occluder boxes; 2**K sub-exposures
-                          summed by recursive doubling in K + 1 remaps
+                          exact for everything but the occluder boxes; per row 2**L
+                          sub-exposures at most 1 px apart, summed by recursive doubling in
+                          L + 1 remaps; rows that move less than MIN_BLUR_PX stay sharp
 noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
                           independently to every pixel and channel of the encoded image
                           (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped
@@ -378,27 +379,34 @@ class ImagingPipeline:
         z = np.maximum(c[..., 2], 1e-9)
         return K[0, 0] * c[..., 0] / z + K[0, 2] - 0.5, K[1, 1] * c[..., 1] / z + K[1, 2] - 0.5
 
-    def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, float]:
-        """Two (H, W, 2) float32 maps: the exposure's mid-point offset M - x and its sweep D = B - A (pixels,
-        x then y), where A and B are where a pixel looks at the start and at the end of the exposure
-        (:meth:`warp_to_mid_exposure`), computed on the coarse grid and interpolated; and the largest |D|
-        (on the grid: interpolation does not exceed it)."""
+    def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The exposure's sweep, at full resolution.
+
+        Returns M - x and D = B - A, two (H, W, 2) float32 maps (pixels, x then
+        y), where A and B are where a pixel looks at the start and at the end
+        of the exposure (:meth:`warp_to_mid_exposure`) and M = (A + B) / 2,
+        computed on the coarse grid and interpolated; and an (H,) bound on
+        |D| per row (the larger of the two coarse rows around it:
+        interpolation does not exceed it).
+        """
         half = self.imaging.motion_blur_exposure_s / 2.0
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
         bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
         hc, wc = ax.shape
         gx = (np.arange(wc) + 0.5) * MOTION_GRID_PX - 0.5
         gy = (np.arange(hc) + 0.5) * MOTION_GRID_PX - 0.5
-        size = (self.camera.width_px, self.camera.height_px)
+        h, w = self.camera.height_px, self.camera.width_px
         mid = np.stack([(ax + bx) / 2.0 - gx[None, :], (ay + by) / 2.0 - gy[:, None]], axis=-1).astype(np.float32)
         sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
-        extent = math.sqrt(float(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2)))
-        return (cv2.resize(mid, size, interpolation=cv2.INTER_LINEAR),
-                cv2.resize(sweep, size, interpolation=cv2.INTER_LINEAR), extent)
+        coarse_row = np.sqrt(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2, axis=1))
+        below = np.clip(np.searchsorted(gy, np.arange(h), side="right") - 1, 0, hc - 1)   # coarse row at or above
+        row_bound = np.maximum(coarse_row[below], coarse_row[np.minimum(below + 1, hc - 1)])
+        return (cv2.resize(mid, (w, h), interpolation=cv2.INTER_LINEAR),
+                cv2.resize(sweep, (w, h), interpolation=cv2.INTER_LINEAR), row_bound)
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
-        return self.blur_fields(state=state)[2]
+        return float(self.blur_fields(state=state)[2].max())
 
     def _buffer(self, name: str, *, channels: int) -> np.ndarray:
         """A float32 (H, W, channels) work array kept between frames (fresh ones cost page faults)."""
@@ -416,51 +424,77 @@ class ImagingPipeline:
             self._buffers["grid"] = np.dstack([xx, yy])
         return self._buffers["grid"]
 
+    def blur_levels(self, row_bound_px: np.ndarray) -> list[tuple[int, int]]:
+        """The rows [start, stop) that level l = 1, 2, ... of the doubling covers.
+
+        A row needs L levels, the smallest with at most one pixel between its
+        2**L samples (|D| / 2**L <= 1), at most log2(motion_blur_max_samples),
+        none where |D| < MIN_BLUR_PX (left sharp).  Level l covers the rows from
+        the first to the last that need l or more, so each level's rows lie
+        inside the previous level's.
+        """
+        k_max = max(1, int(math.floor(math.log2(self.imaging.motion_blur_max_samples))))
+        need = np.where(row_bound_px < MIN_BLUR_PX, 0,
+                        np.clip(np.ceil(np.log2(np.maximum(row_bound_px, 1.0))), 1, k_max)).astype(int)
+        bands = []
+        for level in range(1, int(need.max(initial=0)) + 1):
+            rows = np.flatnonzero(need >= level)
+            bands.append((int(rows[0]), int(rows[-1]) + 1))
+        return bands
+
     def _motion_blur(self, lin: np.ndarray, *, state) -> np.ndarray:
-        """The mean of the mid-exposure image over the sweep, N = 2**K sub-exposures, by recursive doubling.
+        """The mean of the mid-exposure image over the sweep, 2**L sub-exposures, by recursive doubling.
 
-        out(x) = 1/N sum_j I(M(x) + s_j D(x)),   s_j = (j + 1/2) / N - 1/2,   j = 0 .. N-1
+        out(x) = 2**-L sum_j I(M(x) + s_j D(x)),   s_j = (j + 1/2) 2**-L - 1/2,   j = 0 .. 2**L - 1
 
-        A box of N samples is the convolution of K two-sample boxes with offsets
-        D/2, D/4, ..., D/N: the first level takes two remaps of the rendered
-        frame (at s = s_0 and s_0 + 1/2), each further level averages the
-        previous one with itself shifted by D / 2**l, one remap.  K + 1 remaps
-        instead of N.  What it costs in fidelity: the inner levels are resampled
-        once per outer level (each bilinear resampling softens sharp edges a
-        little) and their shifts use D where the sample lands rather than
-        where the pixel is (exact for a uniform sweep).  Against the direct
-        N-sample average the frame differs by 0.2-0.3 levels of 255 on average,
-        up to a few levels at sharp edges (tests/test_camera_conditions.py);
-        within a blur length of the image border the replicated border enters
-        once per level.  N is the smallest power of two with at most one pixel
-        between samples, at most motion_blur_max_samples.
+        A box of 2**L samples is the convolution of L two-sample boxes with
+        offsets D/2, D/4, ..., D/2**L: the first level averages two remaps of
+        the rendered frame (at s = s_0 and s_0 + 1/2), each further level
+        averages the previous one with itself shifted by D / 2**l, one remap:
+        L + 1 remaps instead of 2**L.  L varies with the row (:meth:`blur_levels`):
+        on approach the near ground at the bottom of the frame sweeps 20 px
+        while the far ground barely moves, so the finer levels cover a band of
+        rows only.
+
+        What it costs in fidelity: the inner levels are resampled once per
+        outer level (each bilinear resampling softens sharp edges a little)
+        and their shifts use D where the sample lands rather than where the
+        pixel is (exact for a uniform sweep).  Against the direct average of 64
+        samples the frame differs by 0.2-0.3 levels of 255 on average, up to a
+        few levels at sharp edges (tests/test_camera_conditions.py); within a
+        blur length of the image border the replicated border enters once per
+        level.
         """
         if self.imaging.motion_blur_exposure_s <= 0.0:
             return lin
-        mid, sweep, extent = self.blur_fields(state=state)
-        if extent < MIN_BLUR_PX:
+        mid, sweep, row_bound = self.blur_fields(state=state)
+        bands = self.blur_levels(row_bound)
+        if not bands:
             return lin
-        k_max = max(1, int(math.floor(math.log2(self.imaging.motion_blur_max_samples))))
-        levels = min(k_max, max(1, math.ceil(math.log2(max(extent, 1.0)))))
-        n = 2 ** levels
-        grid = self._pixel_grid()
-        cv2.add(mid, grid, dst=mid)             # M(x): where the pixel looks at mid-exposure
-        xy = self._buffer("map", channels=2)
-        warped, acc = self._buffer("warped", channels=4), self._buffer("acc", channels=4)
-
-        def warp(img: np.ndarray, *, base: np.ndarray, s: float, out: np.ndarray) -> np.ndarray:
-            cv2.scaleAdd(sweep, s, base, dst=xy)
-            return cv2.remap(img, xy, None, cv2.INTER_LINEAR, dst=out, borderMode=cv2.BORDER_REPLICATE)
-
+        (a, b), grid = bands[0], self._pixel_grid()
+        levels = np.zeros(b - a, dtype=np.float32)           # how many levels each row of the band gets
+        for start, stop in bands:
+            levels[start - a:stop - a] += 1.0
+        s0 = (0.5 * np.exp2(-levels) - 0.5)[:, None, None]
         # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
         rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
-        s0 = 0.5 / n - 0.5
-        warp(rgba, base=mid, s=s0, out=acc)
-        cv2.add(acc, warp(rgba, base=mid, s=s0 + 0.5, out=warped), dst=acc)
-        for level in range(2, levels + 1):
-            cv2.add(acc, warp(acc, base=grid, s=0.5 ** level, out=warped), dst=acc)
-        out = cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB)
-        out *= np.float32(1.0 / n)
+        xy, warped = self._buffer("map", channels=2)[:b - a], self._buffer("warped", channels=4)
+        acc = self._buffer("acc", channels=4)[:b - a]        # row j is image row a + j
+        d_band = sweep[a:b]
+        m_band = cv2.add(mid[a:b], grid[a:b], dst=mid[a:b])  # M(x), where the pixel looks at mid-exposure
+        np.multiply(d_band, s0, out=xy)
+        cv2.add(xy, m_band, dst=xy)
+        cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=acc, borderMode=cv2.BORDER_REPLICATE)
+        cv2.scaleAdd(d_band, 0.5, xy, dst=xy)
+        cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=warped[:b - a], borderMode=cv2.BORDER_REPLICATE)
+        cv2.addWeighted(acc, 0.5, warped[:b - a], 0.5, 0.0, dst=acc)
+        for level, (start, stop) in enumerate(bands[1:], start=2):
+            rows = slice(start - a, stop - a)                # in the band's own row numbers
+            cv2.scaleAdd(sweep[start:stop], 0.5 ** level, grid[rows], dst=xy[rows])
+            cv2.remap(acc, xy[rows], None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
+            cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
+        out = lin.copy()
+        out[a:b] = cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB)
         return out
 
     def _noise(self, img: np.ndarray) -> np.ndarray:
