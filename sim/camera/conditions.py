@@ -265,26 +265,29 @@ class ImagingPipeline:
             self._gradients[ev] = self.gradient_map(ev)
         return self._gradients[ev]
 
-    def _coarse_rays(self, *, step_px: int, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
-        """Unit ray directions (runway frame) at pixel centres 8i+4 (for step 8), and the coarse grid shape.
+    def _coarse_pixels(self, *, step_px: int) -> np.ndarray:
+        """(hc, wc, 3) homogeneous pixel centres 8i+4 (for step 8), continuous coordinates, kept per step.
 
         Sampled so that ``cv2.resize(coarse, (W, H), INTER_LINEAR)`` interpolates
-        them back onto the full-resolution pixel centres.
+        a function of them back onto the full-resolution pixel centres.
         """
-        h, w = self.camera.height_px, self.camera.width_px
-        hc, wc = h // step_px, w // step_px
-        u = (np.arange(wc) + 0.5) * step_px
-        v = (np.arange(hc) + 0.5) * step_px
-        uu, vv = np.meshgrid(u, v)
-        pix = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
-        d = pix @ (R_cam_to_runway @ self._K_inv).T
+        key = f"coarse_pixels_{step_px}"
+        if key not in self._buffers:
+            hc, wc = self.camera.height_px // step_px, self.camera.width_px // step_px
+            uu, vv = np.meshgrid((np.arange(wc) + 0.5) * step_px, (np.arange(hc) + 0.5) * step_px)
+            self._buffers[key] = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
+        return self._buffers[key]
+
+    def _coarse_rays(self, *, step_px: int, R_cam_to_runway: np.ndarray) -> np.ndarray:
+        """Unit ray directions (runway frame) at the pixel centres of :meth:`_coarse_pixels`."""
+        d = self._coarse_pixels(step_px=step_px) @ (R_cam_to_runway @ self._K_inv).T
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
-        return d, (hc, wc)
+        return d
 
     def _glare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
         im = self.imaging
         mirror = self.sun_dir_runway * np.array([1.0, 1.0, -1.0])      # the sun reflected in the ground plane
-        d, _ = self._coarse_rays(step_px=GLARE_GRID_PX, R_cam_to_runway=R_cam_to_runway)
+        d = self._coarse_rays(step_px=GLARE_GRID_PX, R_cam_to_runway=R_cam_to_runway)
         ang = np.arccos(np.clip(d @ mirror, -1.0, 1.0))
         ground = np.clip(d[..., 2] / 0.01, 0.0, 1.0)                    # only rays that hit the ground (z down)
         lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
@@ -365,19 +368,31 @@ class ImagingPipeline:
 
     def warp_to_mid_exposure(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Where each pixel of the image ``dt_s`` off mid-exposure looks in the mid-exposure image, on the
-        coarse grid of :meth:`_coarse_rays` (pixel-index units): pixel (i, j) of the image at mid + dt sees
+        coarse grid of :meth:`_coarse_pixels` (pixel-index units): pixel (i, j) of the image at mid + dt sees
         what the mid image shows at (u[j, i], v[j, i]).  Ground plane z = 0 below the horizon, points at
-        infinity above it."""
+        infinity above it.
+
+        Both are homographies of the pixel x (homogeneous, continuous coordinates), with the ray
+        d = R_k K^-1 x of camera k (position p_k, z down, above the ground: p_k,z < 0) and the mid-exposure
+        camera (R_0, p_0):
+
+            ground (d_z > 0):  x_0 ~ K R_0^T [(p_k - p_0) e_z^T - p_k,z I] R_k K^-1 x
+            sky:               x_0 ~ K R_0^T R_k K^-1 x
+
+        (the ground point p_k + t d, t = -p_k,z / d_z, seen from camera 0, scaled by d_z > 0).
+        """
         R0, p0 = self._camera_pose_at(state=state, dt_s=0.0)
         Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
-        d, _ = self._coarse_rays(step_px=MOTION_GRID_PX, R_cam_to_runway=Rk)
-        ground = d[..., 2] > 1e-6
-        t = np.where(ground, -pk[2] / np.where(ground, d[..., 2], 1.0), 0.0)
-        pts_rel = np.where(ground[..., None], pk + t[..., None] * d - p0, d)   # ground: point - p0; sky: direction
-        c = pts_rel @ R0                                                       # into camera-0 axes (R0^T x)
-        K = self.camera.K
-        z = np.maximum(c[..., 2], 1e-9)
-        return K[0, 0] * c[..., 0] / z + K[0, 2] - 0.5, K[1, 1] * c[..., 1] / z + K[1, 2] - 0.5
+        K, K_inv = self.camera.K, self._K_inv
+        ray = Rk @ K_inv
+        plane = np.outer(pk - p0, np.array([0.0, 0.0, 1.0])) - pk[2] * np.eye(3)
+        H_ground = K @ R0.T @ plane @ ray
+        H_sky = K @ R0.T @ ray
+        pix = self._coarse_pixels(step_px=MOTION_GRID_PX)
+        ground = (pix @ ray[2]) > 1e-6 * np.linalg.norm(pix @ ray.T, axis=-1)
+        x0 = np.where(ground[..., None], pix @ H_ground.T, pix @ H_sky.T)
+        z = np.maximum(x0[..., 2], 1e-9)
+        return x0[..., 0] / z - 0.5, x0[..., 1] / z - 0.5
 
     def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The exposure's sweep, at full resolution.
