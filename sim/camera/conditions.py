@@ -475,7 +475,7 @@ class ImagingPipeline:
         outer level (each bilinear resampling softens sharp edges a little)
         and their shifts use D where the sample lands rather than where the
         pixel is (exact for a uniform sweep).  Against the direct average of 64
-        samples the frame differs by 0.2-0.3 levels of 255 on average, up to a
+        samples the frame differs by 0.1-0.2 levels of 255 on average, up to a
         few levels at sharp edges (tests/test_camera_conditions.py); within a
         blur length of the image border the replicated border enters once per
         level.
