@@ -106,7 +106,7 @@ def srgb_encode_lut16() -> np.ndarray:
     return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
 
 
-def encode_linear(lin: np.ndarray) -> np.ndarray:
+def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
     """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1.
 
     code = LUT16[round(clip(lin, 0, 1) x 65535)]
@@ -116,9 +116,12 @@ def encode_linear(lin: np.ndarray) -> np.ndarray:
     evaluating the power law per pixel).  The 16-bit step moves a code only
     where the radiance lies within 1/131070 of a rounding boundary of the
     8-bit code: by one level, on a few pixels in a thousand near black.
+    ``scratch``, a uint16 array of the image's shape, holds the 16-bit levels
+    if given (a caller encoding every frame keeps one).
     """
     flat = np.ascontiguousarray(lin).reshape(lin.shape[0], -1)
-    levels = cv2.multiply(flat, float(LINEAR_LEVELS), dtype=cv2.CV_16U)   # rounds, and saturates at 0 and 65535
+    dst = None if scratch is None else scratch.reshape(flat.shape)
+    levels = cv2.multiply(flat, float(LINEAR_LEVELS), dst=dst, dtype=cv2.CV_16U)   # rounds; saturates at 0, 65535
     return np.take(srgb_encode_lut16(), levels).reshape(lin.shape)
 
 
@@ -212,18 +215,20 @@ class ImagingPipeline:
                 continue
             if cond == "noise":
                 if lin is not None:
-                    img, lin = encode_linear(lin), None
+                    img, lin = self._encode(lin), None
                 img = self._noise(img)
                 continue
             if lin is None:
-                lin = cv2.LUT(img, self._decode)
+                # decoded into a kept buffer: the linear image never leaves the pipeline, so the conditions
+                # below may work on it in place (fresh 4-15 MB arrays cost page faults every frame)
+                lin = cv2.LUT(img, self._decode, dst=self._buffer("linear", channels=3))
             if cond == "dim":
                 lin = self._dim(lin)
             elif cond == "glare":
                 lin = self._glare(lin, R_cam_to_runway=R_cam_to_runway)
             elif cond in ("dark_gradient", "light_gradient"):
                 ev = im.dark_gradient_ev if cond == "dark_gradient" else im.light_gradient_ev
-                lin = cv2.multiply(lin, self._gradient(ev))
+                lin = cv2.multiply(lin, self._gradient(ev), dst=lin)
             elif cond == "lens_flare":
                 lin = self._lens_flare(lin, R_cam_to_runway=R_cam_to_runway)
             elif cond == "motion_blur":
@@ -232,10 +237,15 @@ class ImagingPipeline:
             else:
                 raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
         if lin is not None:
-            img = encode_linear(lin)
+            img = self._encode(lin)
         return img
 
     # --- conditions ----------------------------------------------------------------------------
+
+    def _encode(self, lin: np.ndarray) -> np.ndarray:
+        if "levels16" not in self._buffers:
+            self._buffers["levels16"] = np.empty(self.shape, dtype=np.uint16)
+        return encode_linear(lin, scratch=self._buffers["levels16"])
 
     def _gain_lut(self, gain: float) -> np.ndarray:
         if gain not in self._luts:
@@ -293,7 +303,7 @@ class ImagingPipeline:
         lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
         coarse = (lobe[..., None] * GLARE_TINT).astype(np.float32)
         full = cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), interpolation=cv2.INTER_LINEAR)
-        return cv2.add(lin, full)
+        return cv2.add(lin, full, dst=lin)
 
     def sun_image_px(self, *, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray | None, float]:
         """The sun's pixel position (None if behind the camera) and a flare visibility 0..1.
@@ -358,7 +368,7 @@ class ImagingPipeline:
 
     def _lens_flare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
         flare = self.flare_map(R_cam_to_runway=R_cam_to_runway)
-        return lin if flare is None else cv2.add(lin, flare)
+        return lin if flare is None else cv2.add(lin, flare, dst=lin)
 
     def _camera_pose_at(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Camera pose ``dt_s`` after the state's time, extrapolated at constant body rates and velocity."""
