@@ -302,7 +302,8 @@ class ImagingPipeline:
         ground = np.clip(d[..., 2] / 0.01, 0.0, 1.0)                    # only rays that hit the ground (z down)
         lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
         coarse = (lobe[..., None] * GLARE_TINT).astype(np.float32)
-        full = cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), interpolation=cv2.INTER_LINEAR)
+        full = cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), dst=self._buffer("overlay", channels=3),
+                          interpolation=cv2.INTER_LINEAR)
         return cv2.add(lin, full, dst=lin)
 
     def sun_image_px(self, *, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray | None, float]:
@@ -322,8 +323,9 @@ class ImagingPipeline:
         ang = math.degrees(math.acos(float(np.clip(ray @ s_cam / np.linalg.norm(ray), -1.0, 1.0))))
         return uv, max(0.0, 1.0 - ang / self.imaging.flare_falloff_deg)
 
-    def flare_map(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray | None:
-        """(H, W, 3) float32 linear radiance of the flare, or None when the sun is too far out of view."""
+    def flare_map(self, *, R_cam_to_runway: np.ndarray, out: np.ndarray | None = None) -> np.ndarray | None:
+        """(H, W, 3) float32 linear radiance of the flare (into ``out`` if given), or None when the sun is too far
+        out of view."""
         sun_uv, vis = self.sun_image_px(R_cam_to_runway=R_cam_to_runway)
         if sun_uv is None or vis <= 0.0:
             return None
@@ -364,10 +366,10 @@ class ImagingPipeline:
             else:
                 prof = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
             add(win, np.float32(strength * g.weight) * prof.astype(np.float32), g.rgb)
-        return cv2.resize(acc, (w, h), interpolation=cv2.INTER_LINEAR)
+        return cv2.resize(acc, (w, h), dst=out, interpolation=cv2.INTER_LINEAR)
 
     def _lens_flare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
-        flare = self.flare_map(R_cam_to_runway=R_cam_to_runway)
+        flare = self.flare_map(R_cam_to_runway=R_cam_to_runway, out=self._buffer("overlay", channels=3))
         return lin if flare is None else cv2.add(lin, flare, dst=lin)
 
     def _camera_pose_at(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
