@@ -37,6 +37,7 @@ upper one (pyrender's depth test is GL_LESS), the sky last.
 """
 from __future__ import annotations
 
+import ctypes
 import types
 
 import numpy as np
@@ -131,6 +132,68 @@ def _install_color_only_readback(offscreen) -> bool:
     return True
 
 
+class _GlCalls:
+    """The pointer-taking GL calls of :func:`_issue_draws`: glUniform*fv (a location and a float32 array) and
+    glDrawElementsInstanced (from the bound element buffer).
+
+    PyOpenGL's wrappers of pointer-taking calls convert and check every argument on every call (about 25 us
+    each, 1.5 ms a frame at the 54 calls of a 640x480 frame with the marker box); here the same entry points,
+    looked up once through the platform's GetProcAddress, are called through ctypes with the array's address.
+    The GL calls and their values are the same; a GL error they raise is reported by :func:`_issue_draws` at
+    the end of its pass.  Where the platform gives no address (None from :meth:`direct`), PyOpenGL's own
+    functions make the same calls.
+    """
+
+    __slots__ = ("matrix4", "vector", "draw_elements_instanced", "direct_calls")
+
+    def __init__(self, *, matrix4, vector: dict, draw_elements_instanced, direct_calls: bool):
+        self.matrix4 = matrix4          # (location, (4, 4) float32 row-major) -> glUniformMatrix4fv, transposed
+        self.vector = vector            # {n: (location, (n,) float32) -> glUniform{n}fv}
+        self.draw_elements_instanced = draw_elements_instanced   # (mode, count, instances), GL_UNSIGNED_INT
+        self.direct_calls = direct_calls
+
+    @classmethod
+    def pyopengl(cls) -> "_GlCalls":
+        from OpenGL.GL import (GL_TRUE, GL_UNSIGNED_INT, glDrawElementsInstanced, glUniform1fv, glUniform3fv,
+                               glUniform4fv, glUniformMatrix4fv)
+        return cls(matrix4=lambda loc, value: glUniformMatrix4fv(loc, 1, GL_TRUE, value),
+                   vector={n: (lambda f: lambda loc, value: f(loc, 1, value))(f)
+                           for n, f in ((1, glUniform1fv), (3, glUniform3fv), (4, glUniform4fv))},
+                   draw_elements_instanced=lambda mode, count, instances: glDrawElementsInstanced(
+                       mode, count, GL_UNSIGNED_INT, None, instances),
+                   direct_calls=False)
+
+    @classmethod
+    def direct(cls) -> "_GlCalls | None":
+        from OpenGL import platform
+        from OpenGL.GL import GL_TRUE, GL_UNSIGNED_INT
+        try:
+            lookup = platform.PLATFORM.getExtensionProcedure
+            addresses = {name: lookup(name.encode()) for name in
+                         ("glUniformMatrix4fv", "glUniform1fv", "glUniform3fv", "glUniform4fv",
+                          "glDrawElementsInstanced")}
+        except (AttributeError, NotImplementedError):
+            return None
+        if not all(addresses.values()):
+            return None
+        c_int, c_uint, c_ptr = ctypes.c_int, ctypes.c_uint, ctypes.c_void_p
+        matrix = ctypes.CFUNCTYPE(None, c_int, c_int, ctypes.c_ubyte, c_ptr)(addresses["glUniformMatrix4fv"])
+        vector_type = ctypes.CFUNCTYPE(None, c_int, c_int, c_ptr)
+        vectors = {n: vector_type(addresses[f"glUniform{n}fv"]) for n in (1, 3, 4)}
+        draw = ctypes.CFUNCTYPE(None, c_uint, c_int, c_uint, c_ptr, c_int)(addresses["glDrawElementsInstanced"])
+        return cls(matrix4=lambda loc, value: matrix(loc, 1, GL_TRUE, value.ctypes.data),
+                   vector={n: (lambda f: lambda loc, value: f(loc, 1, value.ctypes.data))(f)
+                           for n, f in vectors.items()},
+                   draw_elements_instanced=lambda mode, count, instances: draw(mode, count, GL_UNSIGNED_INT, None,
+                                                                               instances),
+                   direct_calls=True)
+
+
+def _float32(array) -> np.ndarray:
+    """``array`` as a C-contiguous float32 array: what PyOpenGL makes of a GLfloat argument."""
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
 class _Draw:
     """What drawing one primitive takes, looked up once: its program, uniform locations, material values."""
 
@@ -145,7 +208,7 @@ def _plan_draw(renderer, primitive, flags):
     base-colour texture.  pyrender compiles the program here if it has not yet (its own code).
     """
     import pyrender
-    from OpenGL.GL import glGetUniformLocation, glUniform1fv, glUniform3fv, glUniform4fv
+    from OpenGL.GL import glGetUniformLocation
     from pyrender.constants import GLTF, ProgramFlags, TexFlags
     material = primitive.material
     if (not isinstance(material, pyrender.MetallicRoughnessMaterial) or material.alphaMode == "BLEND"
@@ -163,13 +226,14 @@ def _plan_draw(renderer, primitive, flags):
         return None
     # the material uniforms pyrender sets (its set_uniform skips those the compiler optimised away)
     d.material = []
-    for name, setter, value in (("emissive_factor", glUniform3fv, material.emissiveFactor),
-                                ("base_color_factor", glUniform4fv, material.baseColorFactor),
-                                ("metallic_factor", glUniform1fv, material.metallicFactor),
-                                ("roughness_factor", glUniform1fv, material.roughnessFactor)):
+    setters = renderer._gl_calls.vector
+    for name, size, value in (("emissive_factor", 3, material.emissiveFactor),
+                              ("base_color_factor", 4, material.baseColorFactor),
+                              ("metallic_factor", 1, material.metallicFactor),
+                              ("roughness_factor", 1, material.roughnessFactor)):
         loc = glGetUniformLocation(pid, "material." + name)
         if loc != -1:
-            d.material.append((setter, loc, np.atleast_1d(np.asarray(value, dtype=np.float32)).copy()))
+            d.material.append((setters[size], loc, np.atleast_1d(np.asarray(value, dtype=np.float32)).copy()))
     d.material_key = b"".join(v.tobytes() for _, _, v in d.material)
     d.count = primitive.indices.size
     d.instances = 1 if primitive.poses is None else len(primitive.poses)
@@ -205,27 +269,27 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
                 if d is None:
                     del self._flat_draws[primitive]
                     return _pyrender_full_frame_pass(self, scene, flags, seg_node_map)
-            draws.append((d, pose))
+            draws.append((d, _float32(pose)))
 
     self._configure_forward_pass_viewport(flags)      # binds the multisampled framebuffer, viewport, depth test
-    V, P = self._get_camera_matrices(scene)
-    cam_pos = np.asarray(scene.get_pose(scene.main_camera_node)[:3, 3], dtype=np.float32)
+    V, P = (_float32(m) for m in self._get_camera_matrices(scene))
+    cam_pos = _float32(scene.get_pose(scene.main_camera_node)[:3, 3])
     box = getattr(self, "_msaa_box", FULL_FRAME)
     if box is FULL_FRAME or self._main_fb_ms == self._main_fb:
-        _issue_draws(scene, draws, V, P, cam_pos)
+        _issue_draws(self, scene, draws, V, P, cam_pos)
     else:
         # The whole frame with 1 sample, then the box again with 4 (the scissor also limits the clear); the
         # read-back resolves the box over the 1-sample pixels.  Inside the box every pixel is that of a
         # full-frame 4x render: each pixel's samples see the same triangles either way.
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-        _issue_draws(scene, draws, V, P, cam_pos)
+        _issue_draws(self, scene, draws, V, P, cam_pos)
         if box is not None:
             x0, y0, x1, y1 = box
             glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb_ms)
             glEnable(GL_SCISSOR_TEST)
             glScissor(x0, self._main_fb_dims[1] - y1, x1 - x0, y1 - y0)
             try:
-                _issue_draws(scene, draws, V, P, cam_pos)
+                _issue_draws(self, scene, draws, V, P, cam_pos)
             finally:
                 glDisable(GL_SCISSOR_TEST)
     glFlush()
@@ -241,13 +305,18 @@ def _pyrender_full_frame_pass(self, scene, flags, seg_node_map):
         self._msaa_box = box
 
 
-def _issue_draws(scene, draws, V, P, cam_pos) -> None:
-    """Clear the bound framebuffer and issue ``draws`` (from :func:`_flat_forward_pass`) with pyrender's GL state."""
+def _issue_draws(renderer, scene, draws, V, P, cam_pos) -> None:
+    """Clear the bound framebuffer and issue ``draws`` (from :func:`_flat_forward_pass`) with pyrender's GL state.
+
+    ``V``, ``P``, ``cam_pos`` and the draws' poses are float32 arrays, set through ``renderer._gl_calls``.
+    """
     from OpenGL.GL import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_CULL_FACE, GL_DEPTH_BUFFER_BIT, GL_FILL,
-                           GL_FRONT_AND_BACK, GL_MULTISAMPLE, GL_ONE, GL_PROGRAM_POINT_SIZE, GL_TEXTURE0, GL_TRUE,
-                           GL_UNSIGNED_INT, GL_ZERO, glActiveTexture, glBindTexture, glBindVertexArray,
-                           glBlendFunc, glClear, glClearColor, glDisable, glDrawElementsInstanced, glEnable,
-                           glPolygonMode, glUniform1i, glUniform3fv, glUniformMatrix4fv, glUseProgram)
+                           GL_FRONT_AND_BACK, GL_MULTISAMPLE, GL_NO_ERROR, GL_ONE, GL_PROGRAM_POINT_SIZE,
+                           GL_TEXTURE0, GL_ZERO, glActiveTexture, glBindTexture, glBindVertexArray, glBlendFunc,
+                           glClear, glClearColor, glDisable, glEnable, glGetError, glPolygonMode, glUniform1i,
+                           glUseProgram)
+    gl = renderer._gl_calls
+    set_matrix4, set_vector3 = gl.matrix4, gl.vector[3]
     glClearColor(*scene.bg_color)
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT)
     glEnable(GL_MULTISAMPLE)
@@ -263,24 +332,28 @@ def _issue_draws(scene, draws, V, P, cam_pos) -> None:
             current = d.program_id
             glUseProgram(current)
             if current not in material_set:
-                glUniformMatrix4fv(d.loc_V, 1, GL_TRUE, V)
-                glUniformMatrix4fv(d.loc_P, 1, GL_TRUE, P)
+                set_matrix4(d.loc_V, V)
+                set_matrix4(d.loc_P, P)
                 if d.loc_cam_pos != -1:
-                    glUniform3fv(d.loc_cam_pos, 1, cam_pos)
-        glUniformMatrix4fv(d.loc_M, 1, GL_TRUE, pose)
+                    set_vector3(d.loc_cam_pos, cam_pos)
+        set_matrix4(d.loc_M, pose)
         if material_set.get(current) != d.material_key:
             for setter, loc, value in d.material:
-                setter(loc, 1, value)
+                setter(loc, value)
             material_set[current] = d.material_key
         glBindVertexArray(d.primitive._vaid)
         if d.texture is not None:
             glActiveTexture(GL_TEXTURE0)
             glBindTexture(d.texture.tex_type, d.texture._texid)
             glUniform1i(d.loc_texture, 0)
-        glDrawElementsInstanced(d.primitive.mode, d.count, GL_UNSIGNED_INT, None, d.instances)
+        gl.draw_elements_instanced(d.primitive.mode, d.count, d.instances)
     glBindVertexArray(0)
     if current is not None:
         glUseProgram(0)
+    if gl.direct_calls:
+        error = glGetError()
+        if error != GL_NO_ERROR:
+            raise RenderError(f"OpenGL error 0x{int(error):x} in the camera's draw pass (sim/camera/renderer.py)")
 
 
 def _install_flat_forward_pass(offscreen, flags) -> bool:
@@ -294,6 +367,7 @@ def _install_flat_forward_pass(offscreen, flags) -> bool:
     inner._pyrender_forward_pass = inner._forward_pass
     inner._flat_pass_flags = flags | pyrender.RenderFlags.OFFSCREEN   # OffscreenRenderer.render adds OFFSCREEN
     inner._flat_draws = {}
+    inner._gl_calls = _GlCalls.direct() or _GlCalls.pyopengl()
     inner._msaa_box = FULL_FRAME
     inner._forward_pass = types.MethodType(_flat_forward_pass, inner)
     return True
