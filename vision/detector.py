@@ -297,12 +297,34 @@ class FeatureParams:
     noise_row_step: int = 4         # noise estimated on every 4th row (robust MAD of horizontal differences)
 
 
+U8_LEVELS = 256   # values of an 8-bit channel (and of the absolute difference of two)
+
+
+def median_abs_difference_dn(values: np.ndarray, *, lag_px: int) -> float:
+    """``np.median(|values[:, lag:] - values[:, :-lag]|)`` of a 2-D uint8 array, exactly, without sorting.
+
+    The differences of 8-bit levels take 256 values: their median is read off the cumulative histogram
+    (the mean of the two middle values for an even count, as np.median takes it), in a tenth of the time of
+    np.median's partition of the whole array.
+    """
+    if values.dtype != np.uint8:
+        raise ValueError(f"median_abs_difference_dn: expected a uint8 array, got {values.dtype}")
+    v = np.ascontiguousarray(values)
+    diff = cv2.absdiff(v[:, lag_px:], v[:, :-lag_px])
+    counts = np.cumsum(cv2.calcHist([diff], [0], None, [U8_LEVELS], [0, U8_LEVELS]).ravel().astype(np.int64))
+    n = int(counts[-1])
+    upper = int(np.searchsorted(counts, n // 2, side="right"))   # the (n // 2)-th smallest, from 0
+    if n % 2:
+        return float(upper)
+    return (int(np.searchsorted(counts, n // 2 - 1, side="right")) + upper) / 2.0
+
+
 def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
     """Robust pixel-noise estimate of the green channel: 1.4826 MAD of horizontal differences / sqrt 2."""
-    g = img[::params.noise_row_step, :, 1].astype(np.int16)
+    g = img[::params.noise_row_step, :, 1]
     if g.shape[1] < 2:
         return 0.0
-    return float(1.4826 * np.median(np.abs(np.diff(g, axis=1))) / math.sqrt(2.0))
+    return float(1.4826 * median_abs_difference_dn(g, lag_px=1) / math.sqrt(2.0))
 
 
 def chroma_noise_dn(chroma: np.ndarray, *, lag_px: int, row_step: int) -> float:
@@ -310,10 +332,10 @@ def chroma_noise_dn(chroma: np.ndarray, *, lag_px: int, row_step: int) -> float:
 
     The lag reaches past the feature's box blur (whose outputs ``w`` apart share no input pixel), so noise
     that the blur or the camera (JPEG, lens blur) made spatially correlated is not underestimated."""
-    c = chroma[::row_step].astype(np.int16)
+    c = chroma[::row_step]
     if c.shape[1] <= lag_px:
         return 0.0
-    return float(1.4826 * np.median(np.abs(c[:, lag_px:] - c[:, :-lag_px])) / math.sqrt(2.0))
+    return float(1.4826 * median_abs_difference_dn(c, lag_px=lag_px) / math.sqrt(2.0))
 
 
 def feature_blur_px(img: np.ndarray, params: FeatureParams) -> tuple[int, int]:
