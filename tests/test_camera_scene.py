@@ -279,6 +279,24 @@ def test_camera_lean_pass_and_readback_draw_pyrenders_own_image():
     assert not np.array_equal(ours[1], ours_hidden)
 
 
+def test_camera_direct_gl_calls_draw_what_pyopengls_wrappers_draw():
+    # the lean pass calls glUniform*fv / glDrawElementsInstanced through ctypes where the platform gives
+    # their addresses (EGL does); PyOpenGL's own wrappers are the fallback and must give the same bytes
+    from sim.camera.renderer import _GlCalls
+
+    sc = scenario_with("imaging.occlusion=0.4", width=160, height=120)
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r:
+        inner = r._renderer._renderer
+        assert inner._gl_calls.direct_calls
+        states = [approach_state(sc, distance_m=d, roll_deg=4.0) for d in (400.0, 90.0, 25.0)]
+        direct = [r.render(st, conditions=()).image_rgb.copy() for st in states]
+        inner._gl_calls = _GlCalls.pyopengl()
+        inner._flat_draws.clear()                     # the draw plans hold the setters: plan them again
+        wrapped = [r.render(st, conditions=()).image_rgb for st in states]
+    assert all(np.array_equal(a, b) for a, b in zip(direct, wrapped))
+    assert not np.array_equal(direct[0], direct[1])
+
+
 def test_camera_marker_box_is_the_full_frame_msaa_render_and_one_sample_outside():
     from sim.camera.renderer import FULL_FRAME
 

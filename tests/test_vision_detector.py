@@ -141,3 +141,14 @@ def test_noisy_pre_blur_widens_before_it_grows_taller():
     assert feature_blur_px(noisy(20.0), fp) == (9, 1)        # the renderer's noise condition (sigma 11.5)
     w, h = feature_blur_px(noisy(45.0), fp)                  # the generator's strongest (sigma 26)
     assert h > 1 and h % 2 == 1 and w % 2 == 1 and w <= fp.noisy_blur_max_w_px
+
+
+@pytest.mark.parametrize("shape", [(1, 4), (3, 7), (40, 61), (120, 160)])
+@pytest.mark.parametrize("lag_px", [1, 2, 3])
+def test_vision_median_abs_difference_is_numpys_median(shape, lag_px):
+    from vision.detector import median_abs_difference_dn
+    rng = np.random.default_rng(shape[0] * 10 + lag_px)
+    for values in (rng.integers(0, 256, size=shape, dtype=np.uint8),
+                   np.clip(rng.normal(128, 6, size=shape), 0, 255).astype(np.uint8)):   # few distinct levels
+        diff = np.abs(values[:, lag_px:].astype(int) - values[:, :-lag_px].astype(int))
+        assert median_abs_difference_dn(values, lag_px=lag_px) == float(np.median(diff))
