@@ -46,9 +46,6 @@ class StepLog:
         self._part = 0
         self.rows_written = 0
         self.failed: OSError | None = None
-        # pyarrow imports pandas (0.45 s) on its first pa.array: pay that here, where the run is built, not in
-        # the middle of the loop at the first part's flush.
-        pa.array([], type=pa.float64())
 
     def append(self, row: dict) -> None:
         if self.failed is not None:
