@@ -152,3 +152,47 @@ def test_vision_median_abs_difference_is_numpys_median(shape, lag_px):
                    np.clip(rng.normal(128, 6, size=shape), 0, 255).astype(np.uint8)):   # few distinct levels
         diff = np.abs(values[:, lag_px:].astype(int) - values[:, :-lag_px].astype(int))
         assert median_abs_difference_dn(values, lag_px=lag_px) == float(np.median(diff))
+
+
+def _veil_test_frames():
+    """A textured gray ground (linear albedo 0.04-0.25) with a red and a blue marker, sRGB-encoded, once clear and
+    once under an additive white glare lobe (0.6 in linear light, sigma 60 px, centred between the markers) plus
+    the renderer's 0.06 veil everywhere (sim/camera/conditions.py `_glare`)."""
+    import cv2
+    from tests.photo_synth import linear_to_srgb
+
+    rng = np.random.default_rng(7)
+    H, W = 240, 320
+    tex = cv2.resize(rng.uniform(0.04, 0.25, (H // 8, W // 8)).astype(np.float32), (W, H))
+    lin = np.repeat(tex[..., None], 3, axis=2)
+    yy, xx = np.mgrid[0:H, 0:W]
+    markers = {"red": ((110, 120), (0.6, 0.05, 0.04)), "blue": ((210, 120), (0.03, 0.08, 0.5))}
+    cores = {}
+    for color, ((x, y), rgb) in markers.items():
+        lin[(xx - x) ** 2 + (2 * (yy - y)) ** 2 < 14 ** 2] = rgb          # a ground disc seen at a low angle
+        cores[color] = (xx - x) ** 2 + (2 * (yy - y)) ** 2 < 8 ** 2      # its inside, away from the edge blur
+    lobe = 0.6 * np.exp(-((xx - 160) ** 2 + (yy - 120) ** 2) / (2 * 60.0 ** 2)) + 0.06
+
+    def encode(x):
+        return (linear_to_srgb(np.clip(x, 0.0, 1.0)) * 255.0 + 0.5).astype(np.uint8)
+
+    return encode(lin), encode(lin + lobe[..., None].astype(np.float32)), cores
+
+
+def test_veil_gate_leaves_unveiled_features_bit_identical_and_restores_veiled_chroma():
+    # Without a lifted black level the gated feature is exactly the brightness-normalised one; under the lobe the
+    # brightness-normalised chroma of both markers falls below their thresholds (measured 39 / 38 against 44 / 56)
+    # and the headroom normalisation brings it back above (63 / 61).
+    from dataclasses import replace
+    from vision.detector import ColorThresholds, FeatureParams, black_level_blocks, color_features
+
+    fp = FeatureParams()
+    never = replace(fp, veil_lift_lo_dn=1e3, veil_lift_hi_dn=2e3)     # the gate can never open
+    clear, veiled, cores = _veil_test_frames()
+    lift = black_level_blocks(clear, fp)[1].astype(float)
+    assert lift.max() - np.median(lift) < fp.veil_lift_lo_dn           # the clear frame is below the gate
+    assert np.array_equal(color_features(clear, fp), color_features(clear, never))
+    sat_min = {c: r.sat_min for c, r in ColorThresholds.load().blob.items()}
+    before, after = color_features(veiled, never)[..., 1], color_features(veiled, fp)[..., 1]
+    for color, core in cores.items():
+        assert np.median(before[core]) < sat_min[color] <= np.median(after[core]), color

@@ -284,6 +284,23 @@ class FeatureParams:
     bg_blur_px: float = 2.0         # ... then blurred by this sigma (in downsampled pixels)
     ref_level: float = 128.0        # chroma is rescaled as if the local brightness were this
     bg_floor: int = 16              # local brightness below this is clamped (dark frames: no chroma blow-up)
+    # Glare veil (an additive white lobe, sim/camera/conditions.py `_glare`): it lifts the black level, so the
+    # chroma feature is divided by the local headroom to white instead of the brightness -- only where the local
+    # black level stands above the frame's own typical one (a lobe on the frame's ground), so frames and regions
+    # without such a lift keep exactly the brightness-normalised feature.
+    veil_blocks: int = 3            # local headroom: 255 - the darkest bg_downsample block mean of the min channel
+                                    # in this many blocks square (a veil lifts even the darkest surroundings)
+    veil_gate_blocks: int = 7       # the gate's black level: the same over this many blocks square (56 px): wider
+                                    # than white runway paint and bright patches, which 3 or 5 blocks let open the
+                                    # gate (occluded_high_exposure changed with 5), narrower than the glare lobe
+    veil_lift_lo_dn: float = 25.0   # gate black level this many 8-bit levels above the frame's median one: the
+                                    # gate opens (measured at the markers on the renderer, 10-250 m and flare, two
+                                    # seeds: unveiled conditions at most +11 (high exposure), lens flare's halo +25;
+                                    # under the glare lobe +44..+50 at 120-250 m, +37..+44 at 60 m, +30 at 40 m) ...
+    veil_lift_hi_dn: float = 45.0   # ... and is fully open (headroom normalisation alone) this far above; the
+                                    # linear ramp between avoids a step in the feature (hard gates made blob FPs)
+    veil_floor: int = 48            # local headroom to white (255 - black level) is clamped here (glare cores)
+    veil_max_gain: float = 2.0      # dividing by the headroom raises the chroma feature at most this many times
     pre_blur_w_px: int = 3          # box filter before the features (sensor/uniform noise), width ...
     pre_blur_h_px: int = 1          # ... and height: 1 keeps the 1-2 px tall far markers' chroma
     noisy_sigma_dn: float = 5.5     # estimated pixel noise (8-bit levels) above which the image counts as noisy
@@ -358,17 +375,42 @@ def feature_blur_px(img: np.ndarray, params: FeatureParams) -> tuple[int, int]:
     return max(params.pre_blur_w_px, min(w, w_max)), h
 
 
+def black_level_blocks(img: np.ndarray, params: FeatureParams) -> tuple[np.ndarray, np.ndarray]:
+    """Per ``bg_downsample`` block: the darkest block mean of the min channel within ``veil_blocks`` square
+    (for the headroom) and within ``veil_gate_blocks`` square (for the gate)."""
+    H, W = img.shape[:2]
+    k = params.bg_downsample
+    mn = cv2.min(cv2.min(img[:, :, 0], img[:, :, 1]), img[:, :, 2])
+    small = cv2.resize(mn, (max(W // k, 1), max(H // k, 1)), interpolation=cv2.INTER_AREA)
+    return (cv2.erode(small, np.ones((params.veil_blocks, params.veil_blocks), np.uint8)),
+            cv2.erode(small, np.ones((params.veil_gate_blocks, params.veil_gate_blocks), np.uint8)))
+
+
+def frame_black_level_dn(img: np.ndarray, params: FeatureParams) -> float:
+    """The frame's typical black level: median over its blocks of the gate's black level."""
+    return float(np.median(black_level_blocks(img, params)[1]))
+
+
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
-                   blur_px: tuple[int, int] | None = None) -> np.ndarray:
+                   blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None) -> np.ndarray:
     """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value.
 
     Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
     (glare, haze) where saturation ``(max - min) / max`` drops; dividing it by
     the local brightness (a blurred, downsampled V) makes it invariant to
-    exposure and to brightness gradients.  All 8-bit OpenCV arithmetic:
-    ~1 ms for 640x480 on one core.
+    exposure and to brightness gradients.  In sRGB a veil still compresses the
+    chroma toward white; where the local black level (:func:`black_level_blocks`)
+    stands ``veil_lift_lo_dn``-``veil_lift_hi_dn`` above ``frame_black_dn`` (the
+    whole frame's median black level, :func:`frame_black_level_dn`; default: this
+    image's, which is the frame unless a window is passed) the divisor blends
+    toward the headroom to white; elsewhere it is the brightness alone (bit-identical
+    to the feature without the gate).  All 8-bit OpenCV arithmetic: ~1 ms for
+    640x480 on one core.
     """
     bw, bh = feature_blur_px(img, params) if blur_px is None else blur_px
+    black, gate_black = black_level_blocks(img, params)
+    if frame_black_dn is None:
+        frame_black_dn = float(np.median(gate_black))
     if bw > 1 or bh > 1:
         img = cv2.blur(img, (bw, bh))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
@@ -379,6 +421,17 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     small = cv2.resize(v, (max(W // k, 1), max(H // k, 1)), interpolation=cv2.INTER_AREA)
     small = cv2.GaussianBlur(small, (0, 0), params.bg_blur_px)
     bg = cv2.max(cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR), params.bg_floor)
+    lift = gate_black.astype(np.float32) - frame_black_dn
+    w_small = np.clip((lift - params.veil_lift_lo_dn) / (params.veil_lift_hi_dn - params.veil_lift_lo_dn), 0.0, 1.0)
+    if w_small.any():
+        headroom = cv2.GaussianBlur(cv2.subtract(255, black), (0, 0), params.bg_blur_px)
+        veil = cv2.max(cv2.resize(headroom, (W, H), interpolation=cv2.INTER_LINEAR), params.veil_floor)
+        norm = cv2.max(cv2.min(bg, veil), cv2.convertScaleAbs(bg, alpha=1.0 / params.veil_max_gain))
+        # not blurred further: a blur would carry the open gate of a bright sky down over the far markers at
+        # the horizon, which the erosion in the black level has kept out
+        w = cv2.resize(w_small, (W, H), interpolation=cv2.INTER_LINEAR)
+        open_ = w > 0.0
+        bg[open_] = np.rint(bg[open_] * (1.0 - w[open_]) + norm[open_] * w[open_]).astype(np.uint8)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
     return cv2.merge([h, cn8, v])
 
@@ -435,21 +488,24 @@ class MarkerDetector:
         rejected: dict[str, int] = {}
         if hint is not None and hint.predicted:
             out: list[MarkerDetection] = []
+            # a window inside a glare lobe sees only the lobe: the veil gate compares with the whole frame
+            frame_black = frame_black_level_dn(img, self.params.features)
             for reg in _windows(hint, W, H):
                 out.extend(self._detect_region(img, region=reg, full_w=W, full_h=H, t_s=t_s, camera=cam,
-                                               R_cam_to_runway=R_c2r, rejected=rejected))
+                                               R_cam_to_runway=R_c2r, rejected=rejected, frame_black_dn=frame_black))
             return _dedupe(out), rejected
         reg = _Region(0, 0, W, H, COLORS)
         return self._detect_region(img, region=reg, full_w=W, full_h=H, t_s=t_s, camera=cam,
                                    R_cam_to_runway=R_c2r, rejected=rejected), rejected
 
     def _detect_region(self, image: np.ndarray, *, region: _Region, full_w: int, full_h: int, t_s: float,
-                       camera, R_cam_to_runway, rejected: dict[str, int]) -> list[MarkerDetection]:
+                       camera, R_cam_to_runway, rejected: dict[str, int], frame_black_dn: float | None = None
+                       ) -> list[MarkerDetection]:
         bp = self.params.blob
         x0, y0 = region.x0, region.y0
         img = image[region.y0:region.y1, region.x0:region.x1]
         blur_px = feature_blur_px(img, self.params.features)
-        hsv = color_features(img, self.params.features, blur_px=blur_px)
+        hsv = color_features(img, self.params.features, blur_px=blur_px, frame_black_dn=frame_black_dn)
         sat = hsv[:, :, 1]
         h, w = img.shape[:2]
         min_contrast = max(bp.min_sat_contrast, bp.contrast_noise_k * chroma_noise_dn(
