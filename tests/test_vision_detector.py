@@ -196,3 +196,24 @@ def test_veil_gate_leaves_unveiled_features_bit_identical_and_restores_veiled_ch
     before, after = color_features(veiled, never)[..., 1], color_features(veiled, fp)[..., 1]
     for color, core in cores.items():
         assert np.median(before[core]) < sat_min[color] <= np.median(after[core]), color
+
+
+def test_veil_gate_stays_closed_above_the_horizon():
+    # The glare lobe is the sun's reflection on the ground: with camera and attitude known, blocks whose ray
+    # misses the ground (a bright sky, which also stands above the frame's black level) keep the plain feature.
+    from dataclasses import replace
+    from sim.scenario import load_scenario
+    from vision.camera_model import PinholeCamera
+    from vision.detector import FeatureParams, color_features, ground_blocks
+
+    fp = FeatureParams()
+    cam = PinholeCamera.from_params(load_scenario(None).camera)
+    level = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])    # optical axis along runway x
+    H, W = cam.height_px, cam.width_px
+    g = ground_blocks(camera=cam, R_cam_to_runway=level, x0=0, y0=0, w=W, h=H, params=fp)
+    rows_ground = (np.arange(g.shape[0]) + 0.5) * fp.bg_downsample > cam.K[1, 2]
+    assert np.array_equal(g, np.repeat(rows_ground[:, None], g.shape[1], axis=1).astype(np.float32))
+    _, veiled, _ = _veil_test_frames()
+    sky = np.zeros((veiled.shape[0] // fp.bg_downsample, veiled.shape[1] // fp.bg_downsample), np.float32)
+    never = replace(fp, veil_lift_lo_dn=1e3, veil_lift_hi_dn=2e3)
+    assert np.array_equal(color_features(veiled, fp, ground=sky), color_features(veiled, never))

@@ -391,8 +391,21 @@ def frame_black_level_dn(img: np.ndarray, params: FeatureParams) -> float:
     return float(np.median(black_level_blocks(img, params)[1]))
 
 
+def ground_blocks(*, camera, R_cam_to_runway: np.ndarray, x0: int, y0: int, w: int, h: int,
+                  params: FeatureParams) -> np.ndarray:
+    """Per ``bg_downsample`` block of the ``w`` x ``h`` image at (x0, y0) of the frame: 1.0 where the ray through
+    the block's centre hits the ground (the glare lobe is the sun's reflection on it), else 0.0."""
+    k = params.bg_downsample
+    nx, ny = max(w // k, 1), max(h // k, 1)
+    u = x0 + (np.arange(nx) + 0.5) * (w / nx)
+    v = y0 + (np.arange(ny) + 0.5) * (h / ny)
+    down = R_cam_to_runway[2] @ np.linalg.inv(camera.K)       # the ray's runway z (down) is linear in (u, v, 1)
+    return ((down[0] * u[None, :] + down[1] * v[:, None] + down[2]) > 0.0).astype(np.float32)
+
+
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
-                   blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None) -> np.ndarray:
+                   blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
+                   ground: np.ndarray | None = None) -> np.ndarray:
     """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value.
 
     Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
@@ -423,6 +436,8 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     bg = cv2.max(cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR), params.bg_floor)
     lift = gate_black.astype(np.float32) - frame_black_dn
     w_small = np.clip((lift - params.veil_lift_lo_dn) / (params.veil_lift_hi_dn - params.veil_lift_lo_dn), 0.0, 1.0)
+    if ground is not None:      # a bright sky also stands above the frame's black level, but carries no lobe
+        w_small *= ground
     if w_small.any():
         headroom = cv2.GaussianBlur(cv2.subtract(255, black), (0, 0), params.bg_blur_px)
         veil = cv2.max(cv2.resize(headroom, (W, H), interpolation=cv2.INTER_LINEAR), params.veil_floor)
@@ -505,7 +520,11 @@ class MarkerDetector:
         x0, y0 = region.x0, region.y0
         img = image[region.y0:region.y1, region.x0:region.x1]
         blur_px = feature_blur_px(img, self.params.features)
-        hsv = color_features(img, self.params.features, blur_px=blur_px, frame_black_dn=frame_black_dn)
+        ground = None if camera is None or R_cam_to_runway is None else ground_blocks(
+            camera=camera, R_cam_to_runway=R_cam_to_runway, x0=x0, y0=y0, w=img.shape[1], h=img.shape[0],
+            params=self.params.features)
+        hsv = color_features(img, self.params.features, blur_px=blur_px, frame_black_dn=frame_black_dn,
+                             ground=ground)
         sat = hsv[:, :, 1]
         h, w = img.shape[:2]
         min_contrast = max(bp.min_sat_contrast, bp.contrast_noise_k * chroma_noise_dn(
