@@ -217,3 +217,11 @@ def test_veil_gate_stays_closed_above_the_horizon():
     sky = np.zeros((veiled.shape[0] // fp.bg_downsample, veiled.shape[1] // fp.bg_downsample), np.float32)
     never = replace(fp, veil_lift_lo_dn=1e3, veil_lift_hi_dn=2e3)
     assert np.array_equal(color_features(veiled, fp, ground=sky), color_features(veiled, never))
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (5, 7), (48, 64)])
+def test_vision_min_channel_is_the_per_pixel_minimum(shape):
+    from vision.detector import min_channel
+    img = np.random.default_rng(shape[1]).integers(0, 256, size=(*shape, 3), dtype=np.uint8)
+    assert np.array_equal(min_channel(img), img.min(axis=2))
+    assert np.array_equal(min_channel(img[:, ::-1]), img[:, ::-1].min(axis=2))      # a non-contiguous view
