@@ -78,6 +78,11 @@ class PinholeCamera:
                                     [0.0, 0.0, 1.0]]))
 
     @cached_property
+    def K_inv(self) -> np.ndarray:
+        """K^-1: pixel (u, v, 1) -> ray direction in camera axes (z = 1)."""
+        return _read_only(np.linalg.inv(self.K))
+
+    @cached_property
     def R_cam_to_body(self) -> np.ndarray:
         """Columns: the camera's x, y, z axes in body axes.
 

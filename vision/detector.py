@@ -412,7 +412,7 @@ def ground_blocks(*, camera, R_cam_to_runway: np.ndarray, x0: int, y0: int, w: i
     nx, ny = max(w // k, 1), max(h // k, 1)
     u = x0 + (np.arange(nx) + 0.5) * (w / nx)
     v = y0 + (np.arange(ny) + 0.5) * (h / ny)
-    down = R_cam_to_runway[2] @ np.linalg.inv(camera.K)       # the ray's runway z (down) is linear in (u, v, 1)
+    down = R_cam_to_runway[2] @ camera.K_inv                  # the ray's runway z (down) is linear in (u, v, 1)
     return ((down[0] * u[None, :] + down[1] * v[:, None] + down[2]) > 0.0).astype(np.float32)
 
 

@@ -138,9 +138,9 @@ def _solve_pnp(K, P, uv):
     return sols
 
 
-def _ground_rays(K, R_c2w, P, uv, w):
+def _ground_rays(camera: PinholeCamera, *, R_c2w, P, uv, w):
     """Camera position with known orientation: linear LS on ray/marker collinearity, then Gauss-Newton."""
-    Kinv = np.linalg.inv(K)
+    K, Kinv = camera.K, camera.K_inv
     rows, rhs = [], []
     for Pi, (u, v) in zip(P, uv):
         d = R_c2w @ (Kinv @ np.array([u, v, 1.0]))
@@ -194,7 +194,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
                 if best is None or cost < best[0]:
                     best = (cost, R_c2w, p_cam, P, "pnp")
         else:
-            p_cam, res = _ground_rays(K, R_att, P, uv, w)
+            p_cam, res = _ground_rays(camera, R_c2w=R_att, P=P, uv=uv, w=w)
             if p_cam[2] >= 0 or np.any(((P - p_cam) @ R_att)[:, 2] <= 0):
                 continue
             cost = float(np.sum(w * res.ravel() ** 2))

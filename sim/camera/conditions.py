@@ -88,22 +88,22 @@ def srgb_decode_lut() -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
-def gain_lut(gain: float) -> np.ndarray:
-    """8-bit LUT: decode sRGB, multiply linear radiance by ``gain``, clip at full scale, re-encode."""
-    lin = np.minimum(srgb_decode_lut().astype(np.float64) * gain, 1.0)
+def srgb_encode_codes(lin: np.ndarray) -> np.ndarray:
+    """uint8 sRGB codes of float64 linear values in [0, 1], exact piecewise curve (IEC 61966-2-1:
+    12.92 x below the knee, 1.055 x**(1/2.4) - 0.055 above it)."""
     enc = np.where(lin <= SRGB_KNEE_LINEAR, 12.92 * lin, 1.055 * lin ** (1.0 / 2.4) - 0.055)
     return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+
+
+def gain_lut(gain: float) -> np.ndarray:
+    """8-bit LUT: decode sRGB, multiply linear radiance by ``gain``, clip at full scale, re-encode."""
+    return srgb_encode_codes(np.minimum(srgb_decode_lut().astype(np.float64) * gain, 1.0))
 
 
 @functools.lru_cache(maxsize=1)
 def srgb_encode_lut16() -> np.ndarray:
-    """(65536,) uint8: the 8-bit sRGB code of each 16-bit linear level k / 65535 (exact piecewise curve).
-
-    IEC 61966-2-1: 12.92 x below the knee, 1.055 x**(1/2.4) - 0.055 above it.
-    """
-    lin = np.arange(LINEAR_LEVELS + 1, dtype=np.float64) / LINEAR_LEVELS
-    enc = np.where(lin <= SRGB_KNEE_LINEAR, 12.92 * lin, 1.055 * lin ** (1.0 / 2.4) - 0.055)
-    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+    """(65536,) uint8: the 8-bit sRGB code of each 16-bit linear level k / 65535."""
+    return srgb_encode_codes(np.arange(LINEAR_LEVELS + 1, dtype=np.float64) / LINEAR_LEVELS)
 
 
 def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
@@ -169,9 +169,8 @@ class ImagingPipeline:
         self._decode = srgb_decode_lut()
         self._luts: dict[float, np.ndarray] = {}
         self._gradients: dict[float, np.ndarray] = {}
-        self._noise_buf: np.ndarray | None = None
-        self._buffers: dict[str, np.ndarray] = {}
-        self._K_inv = np.linalg.inv(camera.K)
+        self._buffers: dict[str, np.ndarray] = {}      # work arrays and grids kept between frames
+        self._K_inv = camera.K_inv
         h, w = camera.height_px, camera.width_px
         self.shape = (h, w, 3)
 
@@ -243,9 +242,7 @@ class ImagingPipeline:
     # --- conditions ----------------------------------------------------------------------------
 
     def _encode(self, lin: np.ndarray) -> np.ndarray:
-        if "levels16" not in self._buffers:
-            self._buffers["levels16"] = np.empty(self.shape, dtype=np.uint16)
-        return encode_linear(lin, scratch=self._buffers["levels16"])
+        return encode_linear(lin, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
 
     def _gain_lut(self, gain: float) -> np.ndarray:
         if gain not in self._luts:
@@ -275,16 +272,20 @@ class ImagingPipeline:
             self._gradients[ev] = self.gradient_map(ev)
         return self._gradients[ev]
 
-    def _coarse_pixels(self, *, step_px: int) -> np.ndarray:
-        """(hc, wc, 3) homogeneous pixel centres 8i+4 (for step 8), continuous coordinates, kept per step.
+    def _coarse_centres(self, *, step_px: int) -> tuple[np.ndarray, np.ndarray]:
+        """Coarse-grid pixel centres 8i+4 (for step 8) along u (wc,) and v (hc,), continuous coordinates.
 
         Sampled so that ``cv2.resize(coarse, (W, H), INTER_LINEAR)`` interpolates
         a function of them back onto the full-resolution pixel centres.
         """
+        hc, wc = self.camera.height_px // step_px, self.camera.width_px // step_px
+        return (np.arange(wc) + 0.5) * step_px, (np.arange(hc) + 0.5) * step_px
+
+    def _coarse_pixels(self, *, step_px: int) -> np.ndarray:
+        """(hc, wc, 3) homogeneous :meth:`_coarse_centres`, kept per step."""
         key = f"coarse_pixels_{step_px}"
         if key not in self._buffers:
-            hc, wc = self.camera.height_px // step_px, self.camera.width_px // step_px
-            uu, vv = np.meshgrid((np.arange(wc) + 0.5) * step_px, (np.arange(hc) + 0.5) * step_px)
+            uu, vv = np.meshgrid(*self._coarse_centres(step_px=step_px))
             self._buffers[key] = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
         return self._buffers[key]
 
@@ -330,13 +331,10 @@ class ImagingPipeline:
         if sun_uv is None or vis <= 0.0:
             return None
         h, w = self.camera.height_px, self.camera.width_px
-        step = FLARE_GRID_PX
-        hc, wc = h // step, w // step
-        uc = ((np.arange(wc) + 0.5) * step).astype(np.float32)     # coarse pixel centres
-        vc = ((np.arange(hc) + 0.5) * step).astype(np.float32)
+        uc, vc = (c.astype(np.float32) for c in self._coarse_centres(step_px=FLARE_GRID_PX))
         diag = math.hypot(w, h)
         centre = np.array([w / 2.0, h / 2.0])
-        acc = np.zeros((hc, wc, 3), dtype=np.float32)
+        acc = np.zeros((vc.size, uc.size, 3), dtype=np.float32)
         strength = self.imaging.flare_strength * vis
 
         def window(p: np.ndarray, reach_px: float) -> tuple[slice, slice] | None:
@@ -419,9 +417,8 @@ class ImagingPipeline:
         half = self.imaging.motion_blur_exposure_s / 2.0
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
         bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
-        hc, wc = ax.shape
-        gx = (np.arange(wc) + 0.5) * MOTION_GRID_PX - 0.5
-        gy = (np.arange(hc) + 0.5) * MOTION_GRID_PX - 0.5
+        gx, gy = (c - 0.5 for c in self._coarse_centres(step_px=MOTION_GRID_PX))   # pixel-index units
+        hc = gy.size
         h, w = self.camera.height_px, self.camera.width_px
         mid = np.stack([(ax + bx) / 2.0 - gx[None, :], (ay + by) / 2.0 - gy[:, None]], axis=-1).astype(np.float32)
         sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
@@ -435,11 +432,11 @@ class ImagingPipeline:
         """Largest image motion (pixels) between the start and the end of the exposure."""
         return float(self.blur_fields(state=state)[2].max())
 
-    def _buffer(self, name: str, *, channels: int) -> np.ndarray:
-        """A float32 (H, W, channels) work array kept between frames (fresh ones cost page faults)."""
+    def _buffer(self, name: str, *, channels: int, dtype=np.float32) -> np.ndarray:
+        """An (H, W, channels) work array kept between frames (fresh ones cost page faults)."""
         buf = self._buffers.get(name)
         if buf is None:
-            buf = np.empty((self.camera.height_px, self.camera.width_px, channels), dtype=np.float32)
+            buf = np.empty((self.camera.height_px, self.camera.width_px, channels), dtype=dtype)
             self._buffers[name] = buf
         return buf
 
@@ -529,9 +526,7 @@ class ImagingPipeline:
         a = self.imaging.noise_amplitude_dn
         if a <= 0.0:
             return img
-        if self._noise_buf is None:
-            self._noise_buf = np.empty(self.shape, dtype=np.float32)
-        buf = self._noise_buf
+        buf = self._buffer("noise", channels=3)
         self.rng.random(out=buf, dtype=np.float32)
         buf *= np.float32(2.0 * a)
         buf -= np.float32(a)
