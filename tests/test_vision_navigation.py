@@ -119,3 +119,31 @@ def test_gps_is_used_until_the_markers_are_acquired_and_not_after():
     assert nav.acquired and nav.t_acquired_s == 1.0
     nav.update(readings=readings(1.5), fix=None)
     assert seen[-1] is None                                 # no GPS below the acquisition point
+
+
+class _BlackFrame:
+    """A frame whose search would find nothing: counts how often the detector is asked to look at it."""
+
+    def __init__(self, cam):
+        self.t_s = 40.0
+        self.image_rgb = np.zeros((cam.height_px, cam.width_px, 3), np.uint8)
+
+
+@pytest.mark.parametrize("x_m, h_m, sigma_m, t_last_fix_s, searched", [
+    (120.0, 0.0, 0.5, 39.0, False),    # rollout past the last marker, tight estimate: nothing can be in view
+    (120.0, 0.0, 5.0, 39.0, True),     # the same, estimate too loose to say: search the whole frame
+    (120.0, 0.0, 0.5, math.nan, True),  # never had a fix: the estimate says nothing of the markers
+    (-200.0, 21.4, 0.5, 39.0, True),   # on the glide path: the markers are ahead, in view
+])
+def test_a_frame_is_not_searched_only_when_a_tight_estimate_puts_every_marker_out_of_view(
+        monkeypatch, x_m, h_m, sigma_m, t_last_fix_s, searched):
+    import vision.block as block_module
+    sc = load_scenario(None)
+    cam, layout = PinholeCamera.from_params(sc.camera), MarkerLayout.from_runway(sc.runway)
+    calls = []
+    monkeypatch.setattr(block_module, "detect_markers", lambda image, *, hint, t_s: calls.append(hint) or [])
+    block = VisionBlock(camera=cam, layout=layout, attitude_sigma_rad=np.array([0.002, 0.002, 0.005]))
+    nav = _nav(t_s=40.0, x_m=x_m, h_m=h_m, t_last_fix_s=t_last_fix_s, sigma_m=sigma_m)
+    result = block.process(_BlackFrame(cam), euler_rad=np.array([0.0, -0.02, 0.0]), nav=nav)
+    assert result.searched is searched and result.detections == () and result.fix is None
+    assert (len(calls) > 0) is searched

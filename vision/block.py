@@ -5,6 +5,10 @@ and the measured attitude (a ``DetectionHint``, used only while the estimate is
 tight enough for the prediction to mean something), detect the markers, and
 compute the fix with ``estimate_pose`` using the measured attitude.  A frame
 with no usable detection gives no fix: a missing update, never made-up data.
+When the estimate is tight and puts every marker out of the image (on the
+rollout past the last pair, say), the frame is not searched at all
+(``VisionResult.searched`` False): a whole-frame search there costs 6 ms and
+can find only false markers.
 """
 from __future__ import annotations
 
@@ -35,7 +39,8 @@ class VisionResult:
     t_s: float
     detections: tuple[MarkerDetection, ...]
     fix: PoseFix | None
-    used_hint: bool
+    used_hint: bool        # the search was confined to the predicted windows
+    searched: bool = True  # False: the estimate put every marker out of view and the frame was not searched
 
 
 class VisionBlock:
@@ -65,23 +70,31 @@ class VisionBlock:
         cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
         return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)))
 
-    def _hint(self, *, nav: NavEstimate, R_body_to_runway: np.ndarray) -> DetectionHint | None:
+    def _hint(self, *, nav: NavEstimate, R_body_to_runway: np.ndarray) -> DetectionHint | None | bool:
+        """Where the estimate puts the markers: a DetectionHint with their predicted windows; False when the
+        estimate is tight and puts every marker out of the image (beyond the window margin, or behind the
+        camera), so there is nothing to search for; None when the estimate is not tight enough to say."""
         sigma_h = math.sqrt(max(nav.cov_p_runway_m2[0, 0], nav.cov_p_runway_m2[1, 1]))
         if not math.isfinite(nav.t_last_fix_s) or sigma_h > self.params.hint_max_sigma_m:
             return None
         R_c2r, p_cam = self.camera.pose_in_runway(R_body_to_runway=R_body_to_runway, p_body_runway_m=nav.p_runway_m)
         pts = self.layout.positions_runway_m
         uv, front = self.camera.project(pts, R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+        depth = (pts - p_cam) @ R_c2r[:, 2]
+        if not front.any():
+            return False
+        # Widen the windows by the estimate's own position uncertainty seen at the nearest marker.
+        margin = self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[front].min())
         ok = front & self.camera.in_image(uv)
         if not ok.any():
-            return None
-        depth = (pts - p_cam) @ R_c2r[:, 2]
+            diameter_m = np.array([m.diameter_m for m in self.layout.markers])
+            radius = self.camera.fx_px * diameter_m / 2.0 / np.where(front, depth, np.inf)
+            near = front & self.camera.in_image(uv, margin_px=-(margin + radius))
+            return None if near.any() else False
         predicted = tuple(
             PredictedMarker(color=m.color, u_px=float(uv[i, 0]), v_px=float(uv[i, 1]),
                             radius_px=float(self.camera.fx_px * m.diameter_m / 2.0 / depth[i]))
             for i, m in enumerate(self.layout.markers) if ok[i])
-        # Widen the windows by the estimate's own position uncertainty seen at the nearest marker.
-        margin = self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[ok].min())
         return DetectionHint(predicted=predicted, search_margin_px=margin, camera=self.camera,
                              R_body_to_runway=R_body_to_runway)
 
@@ -95,6 +108,8 @@ class VisionBlock:
         # marker (a washed-out or cut one) has a biased centre.
         shape_only = DetectionHint(camera=self.camera, R_body_to_runway=R_body_to_runway)
         hint = None if nav is None else self._hint(nav=nav, R_body_to_runway=R_body_to_runway)
+        if hint is False:       # the tight estimate puts every marker out of view: nothing to search for
+            return VisionResult(t_s=frame.t_s, detections=(), fix=None, used_hint=False, searched=False)
         detections = detect_markers(frame.image_rgb, hint=hint or shape_only, t_s=frame.t_s)
         if hint is not None and not detections:
             detections = detect_markers(frame.image_rgb, hint=shape_only, t_s=frame.t_s)  # lost the track: search
