@@ -1,16 +1,23 @@
 """The navigation filter: IMU-driven position and velocity, corrected by vision, GPS, barometer and airspeed.
 
-State (runway frame, z down; 15 elements)::
+State (runway frame, z down; 18 elements)::
 
-    x = [p (3), v (3), b_a (3, body), b_baro (1), b_gps (3), w_xy (2)]
+    x = [p (3), v (3), b_a (3, body), b_baro (1), b_gps (3), w_xy (2), b_att (3)]
 
 * ``p``, ``v``: CG position and inertial velocity, m and m/s;
-* ``b_a``: accelerometer bias in body axes (it also absorbs the constant
-  roll/pitch bias of the attitude sensor, which looks like a body-fixed
-  specific-force error of g times the angle), m/s^2;
+* ``b_a``: accelerometer bias in body axes, m/s^2;
 * ``b_baro``: barometer height offset, m (random walk);
 * ``b_gps``: GPS Gauss-Markov bias, m (observable only against vision);
-* ``w_xy``: horizontal wind, m/s (random walk; seen through airspeed).
+* ``w_xy``: horizontal wind, m/s (random walk; seen through airspeed);
+* ``b_att``: the attitude sensor's bias (roll, pitch, yaw), rad: measured =
+  true + b_att + white noise.  It rotates the measured specific force, and
+  it shifts every fix that rays from the markers to the ground plane (2-3
+  markers) by the same ``J_fix b_att`` frame after frame.  As fix noise
+  (the fix covariance widened by ``J_fix Sigma_bias J_fix^T``) the filter
+  would average that one bias over many fixes as if it were independent
+  noise, and grow confident in a position that is metres off; as a state it
+  is the same error in every fix, and 4-marker PnP fixes (which do not use
+  the attitude) and the accelerometer make it observable.
 
 Why an EKF (filterpy ``ExtendedKalmanFilter``) and not a UKF: attitude is an
 input (the AHRS attitude rotates the specific force), not a state, so the
@@ -22,19 +29,24 @@ EKF is then exact except for airspeed; a UKF would cost 31 sigma points per
 
 Process model, over dt with the last IMU sample held (zero-order hold):
 
-    a = R(phi, theta, psi) (f_meas - b_a) + g e_z
+    a = R(phi, theta, psi) (f_meas - b_a) - J b_att + g e_z,   J = d(R f)/d(phi, theta, psi)
     p' = p + v dt + a dt^2 / 2,   v' = v + a dt
-    b_a' = b_a + w_ba,  b_baro' = b_baro + w_bb,  b_gps' = phi_g b_gps + w_bg,  w' = w + w_w
+    b_a' = b_a + w_ba,  b_baro' = b_baro + w_bb,  b_gps' = phi_g b_gps + w_bg,  w' = w + w_w,
+    b_att' = b_att + w_att
 
-so ``F`` has ``-R dt^2/2`` and ``-R dt`` in the bias columns and ``B u`` carries
+(R at the measured angles = R at the true ones + J b_att, to first order), so
+``F`` has ``-R dt^2/2``, ``-R dt`` in the accelerometer-bias columns and
+``-J dt^2/2``, ``-J dt`` in the attitude-bias columns, and ``B u`` carries
 ``u = R f_meas + g e_z``.  Process noise: the accelerometer's per-sample noise
 and the attitude sensor's white noise enter as an input ``Sigma_u = R Sigma_f R^T +
-J Sigma_att J^T`` (``J = d(R f)/d(phi, theta, psi)``) through ``G = [dt^2/2 I; dt I]``,
+J Sigma_att J^T`` through ``G = [dt^2/2 I; dt I]``,
 plus a continuous white model-error acceleration (filterpy's
 ``Q_continuous_white_noise``), plus the bias random walks and the exact
 Gauss-Markov discretisation ``sigma^2 (1 - phi_g^2)``.
 
-Measurement models: vision fix ``p`` (R = the fix's covariance); GPS
+Measurement models: vision fix ``p + J_fix b_att`` (``J_fix``, the fix's
+``J_p_attitude_m_per_rad``, zero for PnP; R = the fix's covariance, which
+holds the pixel noise and the attitude's white noise only); GPS
 ``p + b_gps``; barometer ``-p_z + b_baro``; airspeed ``|v - (w_x, w_y, 0)|``.
 
 Gating: every update is tried; if its NIS ``y^T S^-1 y`` (filterpy's
@@ -76,7 +88,8 @@ BA_ = slice(6, 9)
 BB_ = 9
 BG_ = slice(10, 13)
 W_ = slice(13, 15)
-DIM_X = 15
+BT_ = slice(15, 18)
+DIM_X = 18
 SENSORS = ("vision", "gps", "baro", "airspeed", "ground", "zupt")
 _T_TOL_S = 1e-6   # times closer than this are the same tick
 
@@ -197,12 +210,12 @@ class MarkerNavEstimator:
 
     @property
     def x(self) -> np.ndarray:
-        """The state vector (15,), a copy."""
+        """The state vector (18,), a copy."""
         return self.ekf.x[:, 0].copy()
 
     @property
     def P(self) -> np.ndarray:
-        """The state covariance (15, 15), a copy."""
+        """The state covariance (18, 18), a copy."""
         return self.ekf.P.copy()
 
     def initialise(self, *, prior: PositionPrior, imu: ImuSample, airspeed: AirspeedSample) -> None:
@@ -230,12 +243,8 @@ class MarkerNavEstimator:
         P[W_, W_] = np.eye(2) * wind_var
         P[3:5, W_] = np.eye(2) * wind_var
         P[W_, 3:5] = np.eye(2) * wind_var
-        # The constant roll/pitch/yaw bias delta makes R_meas f = R f + J delta: in body axes a specific-force
-        # error R^T J delta, which the accelerometer-bias state absorbs; its prior carries that variance.
-        _, J = _attitude_jacobian(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=imu.yaw_runway_rad,
-                                  f=np.asarray(imu.accel_body_mps2))
-        Jb = R.T @ J
-        P[BA_, BA_] = np.eye(3) * s.imu.accel_bias_sigma_mps2 ** 2 + Jb @ np.diag(self._att_bias_var) @ Jb.T
+        P[BA_, BA_] = np.eye(3) * s.imu.accel_bias_sigma_mps2 ** 2
+        P[BT_, BT_] = np.diag(self._att_bias_var)
         P[BB_, BB_] = s.baro.bias_sigma_m ** 2
         P[BG_, BG_] = np.diag(self._gps_bias_var)
         if prior.source == "gps":
@@ -272,6 +281,7 @@ class MarkerNavEstimator:
         # Gauss-Markov, exactly discretised: var(b') = phi^2 var(b) + sigma^2 (1 - phi^2) keeps sigma stationary.
         Q[BG_, BG_] = np.diag(self._gps_bias_var) * (1.0 - phi_g ** 2)
         Q[W_, W_] = np.eye(2) * p.wind_walk_mps_per_rts ** 2 * dt_s
+        Q[BT_, BT_] = np.eye(3) * p.attitude_bias_walk_rad_per_rts ** 2 * dt_s
         for array in (F, B, Q):
             array.flags.writeable = False
         if len(self._transition_cache) >= 256:   # step lengths differ in their last bits (t = tick / rate)
@@ -288,6 +298,9 @@ class MarkerNavEstimator:
         # p' = p + v dt + R (f - b_a) dt^2/2: the bias enters through the measured rotation.
         F[P_, BA_] = -0.5 * dt_s ** 2 * R
         F[V_, BA_] = -dt_s * R
+        # ... and the attitude bias through the rotation's Jacobian: R_meas f = R f + J b_att.
+        F[P_, BT_] = -0.5 * dt_s ** 2 * J
+        F[V_, BT_] = -dt_s * J
         # u = R f_meas + g e_z: the measured specific force in the runway frame plus gravity.
         u = (R @ f + np.array([0.0, 0.0, self.params.gravity_mps2])).reshape(3, 1)
         # Sigma_u = R Sigma_f R^T + J Sigma_att J^T: accelerometer and attitude white noise seen in a.
@@ -429,8 +442,12 @@ class MarkerNavEstimator:
         if weight_on_wheels and imu is not None:
             self._add_ground_constraints(imu)
         for fix in sorted(fixes, key=lambda f: f.t_s):
+            # z = p + J_fix b_att: a ground-ray fix moves with the attitude it was computed with
+            H = np.zeros((3, DIM_X))
+            H[:, P_] = np.eye(3)
+            H[:, BT_] = np.asarray(fix.J_p_attitude_m_per_rad, float)
             self._add(_Measurement(sensor="vision", t_s=fix.t_s, z=np.asarray(fix.p_body_runway_m, float).reshape(3, 1),
-                                   R=np.asarray(fix.cov_runway_m2, float)))
+                                   R=np.asarray(fix.cov_runway_m2, float), H=H))
         return self.estimate()
 
     def _add_ground_constraints(self, imu: ImuSample) -> None:

@@ -26,6 +26,10 @@ class EstimatorParams:
             "(specific force held between samples, gear impacts); 0 for a filter that trusts its model")
     wind_walk_mps_per_rts: float = param(0.1, unit="m/s/sqrt(s)", lo=0.0, hi=10.0,
                                          doc="random walk of the horizontal wind states")
+    attitude_bias_walk_rad_per_rts: float = param(
+        1e-4, unit="rad/sqrt(s)", lo=0.0, hi=0.1,
+        doc="random walk of the attitude-bias states (the simulated bias is constant; a little walk lets the "
+            "filter follow a slow drift or settle after a step instead of locking onto its first estimate)")
     wind_sigma_mps: float = param(3.0, unit="m/s", lo=0.01, hi=30.0, doc="prior sigma of each horizontal wind component")
     initial_velocity_sigma_mps: float = param(2.5, unit="m/s", lo=0.01, hi=50.0,
                                               doc="prior sigma per axis of the air-relative velocity taken as the "

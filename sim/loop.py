@@ -182,11 +182,8 @@ class Simulation:
             att = scenario.sensors.attitude
             self.vision = VisionBlock(camera=PinholeCamera.from_params(scenario.camera),
                                       layout=MarkerLayout.from_runway(scenario.runway),
-                                      attitude_sigma_rad=np.hypot([att.roll_pitch_noise_rad, att.roll_pitch_noise_rad,
-                                                                   att.yaw_noise_rad],
-                                                                  [att.roll_pitch_bias_sigma_rad,
-                                                                   att.roll_pitch_bias_sigma_rad,
-                                                                   att.yaw_bias_sigma_rad]))
+                                      attitude_noise_sigma_rad=np.array([att.roll_pitch_noise_rad,
+                                                                         att.roll_pitch_noise_rad, att.yaw_noise_rad]))
         else:
             self.sensors, self.vision = None, None
             self.navigation = TruthNavigation()

@@ -9,7 +9,7 @@ IMU reads is ``f_k = R_k^T (a_k - g e_z)``.  A straight 6 degree glide at
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -84,10 +84,12 @@ class Run:
 
 
 def run_filter(*, states, sensors: SensorParams, params: EstimatorParams, seed: int,
-               fix_filter=None, vision=True) -> Run:
+               fix_filter=None, vision=True, ground_ray_lever=None) -> Run:
     """Drive SensorSuite + synthetic vision + MarkerNavEstimator over ``states`` (control ticks).
 
     ``fix_filter(fix) -> fix | None`` may drop or alter a fix before it enters the delay line.
+    ``ground_ray_lever(state) -> J`` (3x3, m/rad) makes every fix a ground-ray fix: moved by J b, b the
+    attitude sensor's own bias in this run, and carrying J (``J_p_attitude_m_per_rad``).
     """
     rng = np.random.default_rng(seed)
     rng_sensors, rng_vision = rng.spawn(2)
@@ -103,6 +105,11 @@ def run_filter(*, states, sensors: SensorParams, params: EstimatorParams, seed: 
             est.initialise(prior=suite.initial_prior(state), imu=r.imu, airspeed=r.airspeed)
         if vision and state.tick % camera_period == 0:
             fix = camera.measure(state)
+            if fix is not None and ground_ray_lever is not None:
+                J = ground_ray_lever(state)
+                moved = np.asarray(fix.p_body_runway_m) + J @ suite.imu.attitude_bias_rad
+                fix = replace(fix, p_body_runway_m=frozen_array(moved, (3,)), method="ground_rays",
+                              J_p_attitude_m_per_rad=frozen_array(J, (3, 3)))
             if fix is not None and fix_filter is not None:
                 fix = fix_filter(fix)
             delay.push(fix)
@@ -122,7 +129,7 @@ def run_filter(*, states, sensors: SensorParams, params: EstimatorParams, seed: 
 def matched_params(*, gravity_mps2: float = 9.80665) -> tuple[SensorParams, EstimatorParams]:
     """Sensor and filter parameters where the filter's models are exactly the simulated ones."""
     return SensorParams(), EstimatorParams(accel_model_noise_mps2_per_rthz=0.0, wind_walk_mps_per_rts=1e-3,
-                                           gravity_mps2=gravity_mps2)
+                                           attitude_bias_walk_rad_per_rts=0.0, gravity_mps2=gravity_mps2)
 
 
 __all__ = ["glide_truth", "run_filter", "matched_params", "make_state", "Run", "CLOCK", "CONTROL_HZ"]

@@ -66,6 +66,43 @@ def test_position_nees_is_consistent_with_known_noise(monte_carlo):
     assert err.max() < 0.3
 
 
+def _ground_ray_lever(state):
+    """d p_fix / d (roll, pitch, yaw) of a ground-ray fix on a 6 deg glide at range r from the markers:
+    the pitch moves the fix along the runway by r / tan(6 deg), the yaw across it by r, the roll by the height."""
+    r = float(np.linalg.norm(state.p_runway_m)) + 40.0
+    g = math.radians(6.0)
+    return np.array([[0.0, r / math.tan(g), 0.0], [r * math.tan(g), 0.0, r], [0.0, 0.0, 0.0]])
+
+
+def test_ground_ray_fixes_with_the_attitude_bias_are_consistent_as_a_state_not_as_fix_noise():
+    """Fixes that all carry the attitude sensor's one bias through their lever arm J (2-3 marker ground-ray
+    fixes: 0.3 deg of pitch bias is 8 m along the runway at 300 m).  With J the filter's attitude-bias state
+    takes it and the position NEES stays within its chi-square bounds; the same bias added to each fix's
+    covariance as if independent (J Sigma_bias J^T, no J) averages one error over many fixes and the filter
+    becomes overconfident: its NEES leaves the bound."""
+    att = SENSORS.attitude
+    var_bias = np.array([att.roll_pitch_bias_sigma_rad, att.roll_pitch_bias_sigma_rad, att.yaw_bias_sigma_rad]) ** 2
+
+    def as_noise(fix):
+        J = np.asarray(fix.J_p_attitude_m_per_rad)
+        return replace(fix, cov_runway_m2=np.asarray(fix.cov_runway_m2) + J @ np.diag(var_bias) @ J.T,
+                       J_p_attitude_m_per_rad=np.zeros((3, 3)))
+
+    def mean_nees(fix_filter):
+        runs = [run_filter(states=_truth_for(seed), sensors=SENSORS, params=PARAMS, seed=seed,
+                           ground_ray_lever=_ground_ray_lever, fix_filter=fix_filter) for seed in SEEDS]
+        return np.array([r.nees for r in runs])[:, ::CONTROL_HZ].ravel(), runs
+
+    nees, runs = mean_nees(None)
+    lo, hi = _two_sided(len(nees))
+    assert lo <= nees.mean() <= hi, (nees.mean(), lo, hi)
+    nis = np.array([i.nis for r in runs for i in r.estimator.innovations if i.sensor == "vision"])
+    lo_n, hi_n = _two_sided(len(nis), p=0.99)
+    assert len(nis) > 500 and lo_n <= nis.mean() <= hi_n, (len(nis), nis.mean(), lo_n, hi_n)
+    noise_nees, _ = mean_nees(as_noise)
+    assert noise_nees.mean() > hi, (noise_nees.mean(), hi)
+
+
 @pytest.mark.parametrize("sensor, dof", [("vision", 3), ("gps", 3), ("baro", 1), ("airspeed", 1)])
 def test_nis_of_every_sensor_is_consistent(monte_carlo, sensor, dof):
     nis = np.array([i.nis for r in monte_carlo for i in r.estimator.innovations if i.sensor == sensor])

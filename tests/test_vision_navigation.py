@@ -60,7 +60,8 @@ def test_go_around_below_decision_height_on_a_bad_vision_estimate(case, t_last_f
 
 
 def test_ground_ray_fix_covariance_carries_the_heading_uncertainty():
-    """1 deg of heading uncertainty at 200 m must show up as metres across the runway, not 0.2 m."""
+    """1 deg of heading noise at 200 m must show up as metres across the runway, not 0.2 m, and the fix must carry
+    its lever arm on the attitude (for the filter's attitude-bias state)."""
     sc = load_scenario(None, overrides=("runway.markers=4",))
     cam, layout = PinholeCamera.from_params(sc.camera), MarkerLayout.from_runway(sc.runway)
     state = approach_state(sc, distance_m=200.0)
@@ -76,7 +77,7 @@ def test_ground_ray_fix_covariance_carries_the_heading_uncertainty():
         image_rgb = None
 
     def fix_with(sigma_yaw):
-        block = VisionBlock(camera=cam, layout=layout, attitude_sigma_rad=np.array([0.0, 0.0, sigma_yaw]))
+        block = VisionBlock(camera=cam, layout=layout, attitude_noise_sigma_rad=np.array([0.0, 0.0, sigma_yaw]))
         from vision.pose import estimate_pose
         from sim.frames import R_body_to_level
         f = estimate_pose(dets, cam, layout, attitude=R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1],
@@ -90,6 +91,9 @@ def test_ground_ray_fix_covariance_carries_the_heading_uncertainty():
     sigma_y = math.sqrt(with_yaw.cov_runway_m2[1, 1])
     # range ~ 240 m to the markers: 1 deg of heading moves the fix ~ 240 * 0.0175 = 4 m across.
     assert sigma_y_plain < 1.0 and 2.5 < sigma_y < 6.0
+    # The same lever arm goes with the fix for the filter's attitude-bias state: d y / d yaw ~ 240 m/rad.
+    J = np.asarray(plain.J_p_attitude_m_per_rad)
+    assert 200.0 < abs(J[1, 2]) < 280.0 and np.array_equal(J, np.asarray(with_yaw.J_p_attitude_m_per_rad))
 
 
 def test_gps_is_used_until_the_markers_are_acquired_and_not_after():
@@ -142,7 +146,7 @@ def test_a_frame_is_not_searched_only_when_a_tight_estimate_puts_every_marker_ou
     cam, layout = PinholeCamera.from_params(sc.camera), MarkerLayout.from_runway(sc.runway)
     calls = []
     monkeypatch.setattr(block_module, "detect_markers", lambda image, *, hint, t_s: calls.append(hint) or [])
-    block = VisionBlock(camera=cam, layout=layout, attitude_sigma_rad=np.array([0.002, 0.002, 0.005]))
+    block = VisionBlock(camera=cam, layout=layout, attitude_noise_sigma_rad=np.array([0.002, 0.002, 0.005]))
     nav = _nav(t_s=40.0, x_m=x_m, h_m=h_m, t_last_fix_s=t_last_fix_s, sigma_m=sigma_m)
     result = block.process(_BlackFrame(cam), euler_rad=np.array([0.0, -0.02, 0.0]), nav=nav)
     assert result.searched is searched and result.detections == () and result.fix is None

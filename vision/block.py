@@ -44,17 +44,20 @@ class VisionResult:
 
 
 class VisionBlock:
-    def __init__(self, *, camera: PinholeCamera, layout: MarkerLayout, attitude_sigma_rad: np.ndarray,
+    def __init__(self, *, camera: PinholeCamera, layout: MarkerLayout, attitude_noise_sigma_rad: np.ndarray,
                  params: VisionBlockParams = VisionBlockParams()):
-        """``attitude_sigma_rad``: 1-sigma of the measured (roll, pitch, yaw), noise and bias together."""
+        """``attitude_noise_sigma_rad``: 1-sigma of the white noise on the measured (roll, pitch, yaw), rad; the
+        sensor's bias is the navigation filter's state, not fix noise (see :meth:`_with_attitude_uncertainty`)."""
         self.camera, self.layout, self.params = camera, layout, params
-        self.attitude_var_rad2 = np.asarray(attitude_sigma_rad, dtype=float) ** 2
+        self.attitude_var_rad2 = np.asarray(attitude_noise_sigma_rad, dtype=float) ** 2
 
     def _with_attitude_uncertainty(self, *, fix: PoseFix, detections, euler_rad: np.ndarray) -> PoseFix:
-        """Ground-ray fixes hang on the attitude: add J diag(sigma_att^2) J^T, J = d p / d (roll, pitch, yaw).
+        """Ground-ray fixes hang on the attitude: J = d p / d (roll, pitch, yaw) goes with the fix
+        (``J_p_attitude_m_per_rad``) and the attitude's white noise into its covariance, J diag(sigma^2) J^T.
 
-        The pixel-noise covariance of ``estimate_pose`` alone would make a 1 deg heading bias at
-        300 m (5 m across the runway) look like a 0.3 m-accurate fix.
+        The attitude sensor's bias moves every fix by the same J b: a 1 deg heading bias at 300 m is 5 m
+        across the runway in every frame.  Added to each fix's covariance it would be averaged away over many
+        fixes as if independent; with J the filter holds it as one state (guidance/estimator.py).
         """
         J = np.zeros((3, 3))
         h = self.params.attitude_step_rad
@@ -68,7 +71,7 @@ class VisionBlock:
                 return fix
             J[:, k] = (np.asarray(f.p_body_runway_m) - p0) / h
         cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
-        return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)))
+        return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)), J_p_attitude_m_per_rad=frozen_array(J, (3, 3)))
 
     def _hint(self, *, nav: NavEstimate, R_body_to_runway: np.ndarray) -> DetectionHint | None | bool:
         """Where the estimate puts the markers: a DetectionHint with their predicted windows; False when the
