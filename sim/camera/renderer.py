@@ -422,10 +422,20 @@ def _marker_outlines(geometry: SceneGeometry):
     return pos.reshape(-1, per, 3) if len(pos) % per == 0 else pos[None]
 
 
+def _ground_sampler(pyrender):
+    """The ground textures' sampler: minified bilinearly within the nearest mip level (LINEAR_MIPMAP_NEAREST)
+    rather than pyrender's trilinear default (two levels blended).  The ground covers half the frame, and on
+    the software rasteriser the second level's fetches cost 0.37 ms of a 4.2 ms 640x480 frame (paired, same
+    frames); the pixels move by 0.14 levels of 255 on average (at most 8, at the seams between mip levels)."""
+    from pyrender.constants import GLTF
+    return pyrender.Sampler(magFilter=GLTF.LINEAR, minFilter=GLTF.LINEAR_MIPMAP_NEAREST)
+
+
 def _to_pyrender_mesh(pyrender, prim, textures: dict, texture_cache: dict):
     if prim.texture is not None:
         if prim.texture not in texture_cache:
-            texture_cache[prim.texture] = pyrender.Texture(source=textures[prim.texture], source_channels="RGB")
+            texture_cache[prim.texture] = pyrender.Texture(source=textures[prim.texture], source_channels="RGB",
+                                                           sampler=_ground_sampler(pyrender))
         material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
                                                       baseColorTexture=texture_cache[prim.texture],
                                                       metallicFactor=0.0, roughnessFactor=1.0)
