@@ -157,8 +157,28 @@ class EllipseCheckParams:
 
 
 @dataclass(frozen=True)
+class HysteresisParams:
+    """Blob growth from the calibrated mask (hysteresis): each connected component of a looser mask (lower
+    chroma, wider hue) that holds a pixel of the calibrated mask is tested as one blob; where it fails a test,
+    the calibrated mask's own blobs inside it are tested as before."""
+
+    enabled: bool = True
+    chroma_frac: float = 0.7        # looser chroma threshold: this fraction of the colour's sat_min
+    hue_pad: int = 10               # hue range widened by this many levels (0-255) on each side, never past the
+                                    # middle of the gap to the neighbouring colour's range
+    seed_core_px: int = 3           # growth starts only from calibrated-mask pixels with this square all in the mask
+                                    # (a solid core: noise specks and 1-2 px tall far markers do not grow)
+    min_darkening_dn: float = 1.0   # a grown blob's mean min(R, G, B) must lie this far below its ring's: paint
+                                    # absorbs the other channels, an additive flare ghost (which the looser mask
+                                    # grows to its whole soft disc) only lifts them (measured on the paper set:
+                                    # ghosts -12..-5, markers +1.7 and up; on the dark approach asphalt paint can
+                                    # be brighter in every channel, so this is not a test for every blob)
+
+
+@dataclass(frozen=True)
 class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
+    hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -472,6 +492,52 @@ def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
     return cv2.bitwise_or(a, b)
 
 
+def _hue_lut(rng_: ColorRange) -> np.ndarray:
+    hue = np.arange(U8_LEVELS)
+    inside = ((hue >= rng_.hue_lo) & (hue <= rng_.hue_hi) if rng_.hue_lo <= rng_.hue_hi
+              else (hue >= rng_.hue_lo) | (hue <= rng_.hue_hi))
+    return np.where(inside, 255, 0).astype(np.uint8)
+
+
+def _channel_mask(h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange) -> np.ndarray:
+    """:func:`_hue_mask` (bit-identical) from the split channels: one table look-up and one or two thresholds
+    on single channels, about 4x faster than ``cv2.inRange`` on the 3-channel image."""
+    mask = cv2.LUT(h, _hue_lut(rng_))
+    if rng_.sat_min > 0:
+        mask = cv2.bitwise_and(mask, cv2.threshold(c, rng_.sat_min - 1, 255, cv2.THRESH_BINARY)[1])
+    if rng_.val_min > 0:
+        mask = cv2.bitwise_and(mask, cv2.threshold(v, rng_.val_min - 1, 255, cv2.THRESH_BINARY)[1])
+    return mask
+
+
+def _growth_range(ranges: dict[str, ColorRange], color: str, hp: HysteresisParams) -> ColorRange:
+    """``color``'s range loosened for blob growth (:class:`HysteresisParams`)."""
+    r = ranges[color]
+    lo, hi = r.hue_lo, r.hue_hi if r.hue_lo <= r.hue_hi else r.hue_hi + U8_LEVELS      # unwrapped, hi >= lo
+    pad_lo = pad_hi = hp.hue_pad
+    for other, o in ranges.items():
+        if other == color:
+            continue
+        olo, ohi = o.hue_lo, o.hue_hi if o.hue_lo <= o.hue_hi else o.hue_hi + U8_LEVELS
+        gap_up = (olo - hi) % U8_LEVELS           # from this range's top up to the other's bottom
+        gap_down = (lo - ohi) % U8_LEVELS         # from the other's top up to this range's bottom
+        pad_hi = min(pad_hi, gap_up // 2)
+        pad_lo = min(pad_lo, gap_down // 2)
+    return ColorRange(hue_lo=(lo - pad_lo) % U8_LEVELS, hue_hi=(hi + pad_hi) % U8_LEVELS,
+                      sat_min=int(math.ceil(hp.chroma_frac * r.sat_min)), val_min=r.val_min)
+
+
+def _grown_mask(loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The connected components (8-connected) of ``loose_mask`` (or ``mask``) that hold a ``seeds`` pixel
+    (a flood fill from one pixel of each seed blob: the cost scales with the grown area, not the frame)."""
+    lo = cv2.bitwise_or(loose_mask, mask)
+    for cnt in cv2.findContours(seeds, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]:
+        x, y = (int(c) for c in cnt[0, 0])
+        if lo[y, x] == 255:
+            cv2.floodFill(lo, None, (x, y), 128, flags=8)
+    return cv2.compare(lo, 128, cv2.CMP_EQ)
+
+
 def _angle_diff_rad(a: float, b: float) -> float:
     """Difference of two axis directions (mod pi), 0..pi/2."""
     d = (a - b) % math.pi
@@ -538,7 +604,7 @@ class MarkerDetector:
             params=self.params.features)
         hsv = color_features(img, self.params.features, blur_px=blur_px, frame_black_dn=frame_black_dn,
                              ground=ground)
-        sat = hsv[:, :, 1]
+        sat = np.ascontiguousarray(hsv[:, :, 1])
         h, w = img.shape[:2]
         min_contrast = max(bp.min_sat_contrast, bp.contrast_noise_k * chroma_noise_dn(
             sat, lag_px=blur_px[0] + 1, row_step=self.params.features.noise_row_step))
@@ -546,76 +612,99 @@ class MarkerDetector:
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
 
-        def reject(why: str) -> None:
+        def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
 
+        hp = self.params.hysteresis
+
+        def test(cnt, mask, color: str, reject, grown: bool = False) -> bool:
+            """Test one contour of ``mask``; append a detection and return True if it passes.  ``reject``
+            records a rejection (a no-op for a grown blob: its calibrated-mask blobs are tested next)."""
+            if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
+                return False
+            bx, by, bw, bh = cv2.boundingRect(cnt)
+            if bw * bh < bp.min_area_px:
+                return False
+            blob = np.zeros((bh, bw), np.uint8)
+            cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
+            blob &= mask[by:by + bh, bx:bx + bw] > 0        # holes of other blobs stay out
+            mo = cv2.moments(blob, binaryImage=True)
+            area = mo["m00"]
+            if area < bp.min_area_px or area > max_area:
+                reject("area")
+                return False
+            ell = _moment_ellipse(mo)
+            cx, cy, a, b, ang = ell
+            fill = area / (math.pi * a * b)
+            if not (bp.fill_lo <= fill <= bp.fill_hi):
+                reject("fill")
+                return False
+            if b / a < bp.min_axis_ratio:
+                reject("axis_ratio")
+                return False
+            if b >= bp.min_rect_minor_px:
+                (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
+                if area / ((rw + 1.0) * (rh + 1.0)) > bp.max_rect_like:
+                    reject("rect_like")
+                    return False
+            X0, Y0 = bx + x0, by + y0                           # full-image coordinates
+            cut_image = X0 < m or Y0 < m or X0 + bw > full_w - m or Y0 + bh > full_h - m
+            cut_window = bx == 0 or by == 0 or bx + bw == w or by + bh == h
+            if cut_image or cut_window:
+                reject("border" if cut_image else "window_edge")
+                return False
+            u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
+            if camera is not None and R_cam_to_runway is not None:
+                # The marker's own ellipse lies between the thresholded blob's (cut where the blurred chroma
+                # crosses the threshold: as narrow as the blur's plateau) and the blob with the whole box blur
+                # taken out (its full support); either one matching the expected disc passes.
+                da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
+                why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=da,
+                                             b=db, ang=dang, radius_px=region.radius_px(color), a_size=a)
+                if why and (da, db, dang) != (a, b, ang):
+                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a,
+                                                 b=b, ang=ang, radius_px=region.radius_px(color), a_size=a) and why
+                if why:
+                    reject(why)
+                    return False
+            # chroma contrast against a ring around the blob
+            r = bp.ring_px
+            RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
+            inner = np.zeros((RY1 - RY0, RX1 - RX0), np.uint8)
+            inner[by - RY0:by - RY0 + bh, bx - RX0:bx - RX0 + bw] = blob
+            ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
+            s_roi = sat[RY0:RY1, RX0:RX1]
+            s_in = cv2.mean(s_roi, mask=inner)[0]
+            s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
+            contrast = s_in - s_ring
+            if contrast < min_contrast:
+                reject("contrast")
+                return False
+            if grown:
+                mc = min_channel(img[RY0:RY1, RX0:RX1])
+                if cv2.mean(mc, mask=ring)[0] - cv2.mean(mc, mask=inner)[0] < hp.min_darkening_dn:
+                    reject("darkening")
+                    return False
+            shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
+            score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
+            found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
+            return True
+
+        hue, val = hsv[:, :, 0].copy(), hsv[:, :, 2].copy()
         for color in region.colors:
-            mask = _hue_mask(hsv, self.thresholds.blob[color])
+            mask = _channel_mask(hue, sat, val, self.thresholds.blob[color])
+            if hp.enabled:
+                seeds = cv2.erode(mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
+                loose = _channel_mask(hue, sat, val, _growth_range(self.thresholds.blob, color, hp))
+                grown = _grown_mask(loose, seeds, mask)
+                accepted = np.zeros_like(mask)
+                for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
+                    if test(cnt, grown, color, lambda why: None, grown=True):
+                        cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED)
+                mask = cv2.subtract(mask, accepted)
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
             for cnt in contours:
-                if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
-                    continue
-                bx, by, bw, bh = cv2.boundingRect(cnt)
-                if bw * bh < bp.min_area_px:
-                    continue
-                blob = np.zeros((bh, bw), np.uint8)
-                cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
-                blob &= mask[by:by + bh, bx:bx + bw] > 0        # holes of other blobs stay out
-                mo = cv2.moments(blob, binaryImage=True)
-                area = mo["m00"]
-                if area < bp.min_area_px or area > max_area:
-                    reject("area")
-                    continue
-                ell = _moment_ellipse(mo)
-                cx, cy, a, b, ang = ell
-                fill = area / (math.pi * a * b)
-                if not (bp.fill_lo <= fill <= bp.fill_hi):
-                    reject("fill")
-                    continue
-                if b / a < bp.min_axis_ratio:
-                    reject("axis_ratio")
-                    continue
-                if b >= bp.min_rect_minor_px:
-                    (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
-                    if area / ((rw + 1.0) * (rh + 1.0)) > bp.max_rect_like:
-                        reject("rect_like")
-                        continue
-                X0, Y0 = bx + x0, by + y0                           # full-image coordinates
-                cut_image = X0 < m or Y0 < m or X0 + bw > full_w - m or Y0 + bh > full_h - m
-                cut_window = bx == 0 or by == 0 or bx + bw == w or by + bh == h
-                if cut_image or cut_window:
-                    reject("border" if cut_image else "window_edge")
-                    continue
-                u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
-                if camera is not None and R_cam_to_runway is not None:
-                    # The marker's own ellipse lies between the thresholded blob's (cut where the blurred chroma
-                    # crosses the threshold: as narrow as the blur's plateau) and the blob with the whole box blur
-                    # taken out (its full support); either one matching the expected disc passes.
-                    da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
-                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=da,
-                                                 b=db, ang=dang, radius_px=region.radius_px(color), a_size=a)
-                    if why and (da, db, dang) != (a, b, ang):
-                        why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a,
-                                                     b=b, ang=ang, radius_px=region.radius_px(color), a_size=a) and why
-                    if why:
-                        reject(why)
-                        continue
-                # chroma contrast against a ring around the blob
-                r = bp.ring_px
-                RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
-                inner = np.zeros((RY1 - RY0, RX1 - RX0), np.uint8)
-                inner[by - RY0:by - RY0 + bh, bx - RX0:bx - RX0 + bw] = blob
-                ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
-                s_roi = sat[RY0:RY1, RX0:RX1]
-                s_in = cv2.mean(s_roi, mask=inner)[0]
-                s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
-                contrast = s_in - s_ring
-                if contrast < min_contrast:
-                    reject("contrast")
-                    continue
-                shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
-                score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
-                found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
+                test(cnt, mask, color, count)
         return found
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
