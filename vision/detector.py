@@ -168,6 +168,8 @@ class HysteresisParams:
                                     # middle of the gap to the neighbouring colour's range
     seed_core_px: int = 3           # growth starts only from calibrated-mask pixels with this square all in the mask
                                     # (a solid core: noise specks and 1-2 px tall far markers do not grow)
+    clipped_val_dn: int = 250       # pixels this bright (V = the max channel, after the pre-blur) seed growth with
+                                    # the loose hue range and the calibrated chroma (256: off)
     min_darkening_dn: float = 1.0   # a grown blob's mean min(R, G, B) must lie this far below its ring's: paint
                                     # absorbs the other channels, an additive flare ghost (which the looser mask
                                     # grows to its whole soft disc) only lifts them (measured on the paper set:
@@ -692,10 +694,19 @@ class MarkerDetector:
 
         hue, val = hsv[:, :, 0].copy(), hsv[:, :, 2].copy()
         for color in region.colors:
-            mask = _channel_mask(hue, sat, val, self.thresholds.blob[color])
+            cal = self.thresholds.blob[color]
+            mask = _channel_mask(hue, sat, val, cal)
             if hp.enabled:
-                seeds = cv2.erode(mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
-                loose = _channel_mask(hue, sat, val, _growth_range(self.thresholds.blob, color, hp))
+                loose_range = _growth_range(self.thresholds.blob, color, hp)
+                seed_mask = mask
+                if hp.clipped_val_dn <= 255:
+                    # where the paint's own channel clips, the others still rise with exposure and the hue drifts
+                    # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
+                    seed_mask = cv2.bitwise_or(mask, _channel_mask(hue, sat, val, ColorRange(
+                        hue_lo=loose_range.hue_lo, hue_hi=loose_range.hue_hi, sat_min=cal.sat_min,
+                        val_min=max(cal.val_min, hp.clipped_val_dn))))
+                seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
+                loose = _channel_mask(hue, sat, val, loose_range)
                 grown = _grown_mask(loose, seeds, mask)
                 accepted = np.zeros_like(mask)
                 for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
