@@ -36,6 +36,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 
 import cv2
@@ -494,6 +495,12 @@ def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
     return cv2.bitwise_or(a, b)
 
 
+def _at_least(plane: np.ndarray, level: int) -> np.ndarray:
+    """255 where ``plane >= level`` (uint8), else 0."""
+    return cv2.threshold(plane, level - 1, 255, cv2.THRESH_BINARY)[1]
+
+
+@cache
 def _hue_lut(rng_: ColorRange) -> np.ndarray:
     hue = np.arange(U8_LEVELS)
     inside = ((hue >= rng_.hue_lo) & (hue <= rng_.hue_hi) if rng_.hue_lo <= rng_.hue_hi
@@ -621,7 +628,7 @@ class MarkerDetector:
 
         def test(cnt, mask, color: str, reject, grown: bool = False) -> bool:
             """Test one contour of ``mask``; append a detection and return True if it passes.  ``reject``
-            records a rejection (a no-op for a grown blob: its calibrated-mask blobs are tested next)."""
+            records a rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs are tested next)."""
             if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
                 return False
             bx, by, bw, bh = cv2.boundingRect(cnt)
@@ -693,26 +700,43 @@ class MarkerDetector:
             return True
 
         hue, val = hsv[:, :, 0].copy(), hsv[:, :, 2].copy()
+        clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
+        if clipped is not None and not cv2.countNonZero(clipped):
+            clipped = None
         for color in region.colors:
             cal = self.thresholds.blob[color]
-            mask = _channel_mask(hue, sat, val, cal)
-            if hp.enabled:
+            if not hp.enabled:
+                mask = _channel_mask(hue, sat, val, cal)
+            else:
+                # the masks from shared planes (bit-identical to _channel_mask of each range)
                 loose_range = _growth_range(self.thresholds.blob, color, hp)
+                chroma_ok = _at_least(sat, cal.sat_min)
+                mask = cv2.bitwise_and(cv2.LUT(hue, _hue_lut(cal)), chroma_ok)
+                if cal.val_min > 0:
+                    mask = cv2.bitwise_and(mask, _at_least(val, cal.val_min))
+                loose_hue = None
                 seed_mask = mask
-                if hp.clipped_val_dn <= 255:
+                if clipped is not None:
                     # where the paint's own channel clips, the others still rise with exposure and the hue drifts
                     # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
-                    seed_mask = cv2.bitwise_or(mask, _channel_mask(hue, sat, val, ColorRange(
-                        hue_lo=loose_range.hue_lo, hue_hi=loose_range.hue_hi, sat_min=cal.sat_min,
-                        val_min=max(cal.val_min, hp.clipped_val_dn))))
+                    loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
+                    extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped)
+                    if cal.val_min > hp.clipped_val_dn:
+                        extra = cv2.bitwise_and(extra, _at_least(val, cal.val_min))
+                    seed_mask = cv2.bitwise_or(mask, extra)
                 seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
-                loose = _channel_mask(hue, sat, val, loose_range)
-                grown = _grown_mask(loose, seeds, mask)
-                accepted = np.zeros_like(mask)
-                for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
-                    if test(cnt, grown, color, lambda why: None, grown=True):
-                        cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED)
-                mask = cv2.subtract(mask, accepted)
+                if cv2.countNonZero(seeds):
+                    if loose_hue is None:
+                        loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
+                    loose = cv2.bitwise_and(loose_hue, _at_least(sat, loose_range.sat_min))
+                    if loose_range.val_min > 0:
+                        loose = cv2.bitwise_and(loose, _at_least(val, loose_range.val_min))
+                    grown = _grown_mask(loose, seeds, mask)
+                    accepted = np.zeros_like(mask)
+                    for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
+                        if test(cnt, grown, color, lambda why: count("grown_" + why), grown=True):
+                            cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED)
+                    mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
             for cnt in contours:
                 test(cnt, mask, color, count)
@@ -840,7 +864,6 @@ def _default_detector() -> MarkerDetector:
     return _cached_detector()
 
 
-from functools import cache  # noqa: E402  (kept next to its only use)
 
 
 @cache
