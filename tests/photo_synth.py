@@ -95,7 +95,7 @@ class MarkerTruth:
     visible_fraction: float         # visible area / full area (1 = not occluded)
     bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 of the full mask (exclusive end)
     mask: np.ndarray = field(repr=False)  # bool crop of the full (unoccluded) marker, bbox-sized
-    scored: bool = True             # False if cut by the image border or too small to be required
+    scored: bool = True             # False if cut by the image border, or under 4 px of it (in all or visible)
 
 
 @dataclass(frozen=True)
@@ -534,7 +534,8 @@ def synth_photo(rng: np.random.Generator, *, condition: str = "normal", occluded
         vis = float((cov * (1 - occ)).sum()) / total
         a, b = _ellipse_axes(cov)
         cut = x0 == 0 or y0 == 0 or x1 == W or y1 == H
-        scored = (not cut) and total >= 4.0
+        # required only if at least 4 px of it can be seen (two occluders can hide a marker completely)
+        scored = (not cut) and total >= 4.0 and vis * total >= 4.0
         truths.append(MarkerTruth(color=color, p_world_m=(cx, cy, 0.0), u_px=float(u), v_px=float(v),
                                   semi_major_px=a, semi_minor_px=b, visible_fraction=vis,
                                   bbox=(int(x0), int(y0), int(x1), int(y1)), mask=m[y0:y1, x0:x1].copy(),
