@@ -110,7 +110,7 @@ def test_analytic_pose_jacobian_matches_central_differences():
         P = np.array([p0 + R0 @ np.array([rng.uniform(-20, 20), rng.uniform(-10, 10), rng.uniform(20, 300)])
                       for _ in range(int(rng.integers(2, 9)))])
         for with_rotation in (False, True):
-            analytic = _jacobian(K, R0, p0, P, with_rotation=with_rotation)
+            analytic = _jacobian(K=K, R0=R0, p0=p0, P=P, with_rotation=with_rotation)
             numeric = _jacobian_numeric(K, R0, p0, P, with_rotation=with_rotation)
             assert analytic.shape == numeric.shape
             np.testing.assert_allclose(analytic, numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())
@@ -129,7 +129,8 @@ def _jacobian_numeric(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
 
         def f(x):
             if with_rotation:
-                return _project(K, _rotvec_to_R(x[:3]) @ R0, p0 + x[3:], P).ravel()
-            return _project(K, R0, p0 + x, P).ravel()
+                return _project(K=K, R_cam_to_runway=_rotvec_to_R(x[:3]) @ R0, p_cam_runway_m=p0 + x[3:],
+                                P_runway_m=P).ravel()
+            return _project(K=K, R_cam_to_runway=R0, p_cam_runway_m=p0 + x, P_runway_m=P).ravel()
         J[:, k] = (f(dp) - f(-dp)) / (2 * dp[k])
     return J

@@ -54,12 +54,14 @@ def _rotvec_to_R(w: np.ndarray) -> np.ndarray:
     return R
 
 
-def _project(K: np.ndarray, R_cam_to_runway: np.ndarray, p_cam: np.ndarray, P: np.ndarray) -> np.ndarray:
-    pc = (P - p_cam) @ R_cam_to_runway
+def _project(*, K: np.ndarray, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray, P_runway_m: np.ndarray
+             ) -> np.ndarray:
+    """(N, 2) pixels of the runway-frame points ``P_runway_m`` seen by the camera at ``p_cam_runway_m``."""
+    pc = (P_runway_m - p_cam_runway_m) @ R_cam_to_runway
     return np.column_stack([K[0, 0] * pc[:, 0] / pc[:, 2] + K[0, 2], K[1, 1] * pc[:, 1] / pc[:, 2] + K[1, 2]])
 
 
-def _jacobian(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
+def _jacobian(*, K, R0, p0, P, with_rotation: bool) -> np.ndarray:
     """d(uv, flattened)/d(dtheta, p), analytic; R = exp(dtheta) R0 is a runway-frame perturbation.
 
     With v = P - p and pc = R^T v (camera frame), u = fx pc_x / pc_z + cx, v = fy pc_y / pc_z + cy:
@@ -119,7 +121,7 @@ def _rot_angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return math.degrees(math.acos(float(np.clip(c, -1.0, 1.0))))
 
 
-def _solve_pnp(K, P, uv):
+def _solve_pnp(*, K, P, uv):
     """Best IPPE solution refined by LM: (R_cam_to_runway, p_cam_runway, reprojection residuals)."""
     obj = P.astype(np.float64).reshape(-1, 1, 3)
     img = uv.astype(np.float64).reshape(-1, 1, 2)
@@ -133,7 +135,7 @@ def _solve_pnp(K, P, uv):
         R_w2c = _rotvec_to_R(rv)
         R_c2w = R_w2c.T
         p_cam = (-R_c2w @ tv).ravel()
-        res = _project(K, R_c2w, p_cam, P) - uv
+        res = _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p_cam, P_runway_m=P) - uv
         sols.append((R_c2w, p_cam, res))
     return sols
 
@@ -151,13 +153,13 @@ def _ground_rays(camera: PinholeCamera, *, R_c2w, P, uv, w):
     A = np.vstack(rows)
     p, *_ = np.linalg.lstsq(A, np.concatenate(rhs), rcond=None)
     for _ in range(10):
-        r = (_project(K, R_c2w, p, P) - uv).ravel()
-        J = _jacobian(K, R_c2w, p, P, with_rotation=False)
+        r = (_project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p, P_runway_m=P) - uv).ravel()
+        J = _jacobian(K=K, R0=R_c2w, p0=p, P=P, with_rotation=False)
         step = np.linalg.solve(J.T @ (w[:, None] * J), -J.T @ (w * r))
         p = p + step
         if np.linalg.norm(step) < 1e-9 * max(1.0, np.linalg.norm(p)):
             break
-    return p, _project(K, R_c2w, p, P) - uv
+    return p, _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p, P_runway_m=P) - uv
 
 
 def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layout: MarkerLayout,
@@ -185,7 +187,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     for combo in _assignments(dets, layout, params.max_assignments):
         P = P_all[list(combo)]
         if n >= 4:
-            for R_c2w, p_cam, res in _solve_pnp(K, P, uv):
+            for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv):
                 if R_att is not None and _rot_angle_deg(R_c2w, R_att) > params.attitude_tolerance_deg:
                     continue
                 if (p_cam[2] >= 0) or np.any(((P - p_cam) @ R_c2w)[:, 2] <= 0):
@@ -204,7 +206,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
         return None
     _, R_c2w, p_cam, P, method = best
     with_rot = method == "pnp"
-    J = _jacobian(K, R_c2w, p_cam, P, with_rotation=with_rot)
+    J = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=with_rot)
     info = J.T @ (w[:, None] * J)
     if np.linalg.cond(info) > params.max_condition:
         return None
