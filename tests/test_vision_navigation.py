@@ -151,3 +151,29 @@ def test_a_frame_is_not_searched_only_when_a_tight_estimate_puts_every_marker_ou
     result = block.process(_BlackFrame(cam), euler_rad=np.array([0.0, -0.02, 0.0]), nav=nav)
     assert result.searched is searched and result.detections == () and result.fix is None
     assert (len(calls) > 0) is searched
+
+
+def test_window_margin_is_set_by_the_nearest_marker_in_view_not_one_below_the_image():
+    """In the flare the near pair is in front of the camera but already below the image: the windows around
+    the far pair must not be widened by the near pair's short range (68.6 px instead of 23.3 px here)."""
+    sc = load_scenario(None)
+    cam, layout = PinholeCamera.from_params(sc.camera), MarkerLayout.from_runway(sc.runway)
+    block = VisionBlock(camera=cam, layout=layout, attitude_noise_sigma_rad=np.array([0.002, 0.002, 0.005]))
+    nav = _nav(t_s=40.0, x_m=0.0, h_m=1.5, t_last_fix_s=39.9, sigma_m=0.5)
+    R_b2r = np.eye(3)
+    hint = block._hint(nav=nav, R_body_to_runway=R_b2r)
+    R_c2r, p_cam = cam.pose_in_runway(R_body_to_runway=R_b2r, p_body_runway_m=nav.p_runway_m)
+    uv, front = cam.project(layout.positions_runway_m, R_cam_to_runway=R_c2r, p_cam_runway_m=p_cam)
+    assert front.all() and not cam.in_image(uv).all()                 # a marker ahead but out of the frame
+    depth_in_view = ((layout.positions_runway_m - p_cam) @ R_c2r[:, 2])[cam.in_image(uv)]
+    assert hint and len(hint.predicted) == int(cam.in_image(uv).sum())
+    assert hint.search_margin_px == pytest.approx(12.0 + cam.fx_px * 2.0 * 0.5 / depth_in_view.min())
+    assert hint.search_margin_px < 30.0
+
+
+def test_a_nan_covariance_is_not_a_tight_estimate():
+    sc = load_scenario(None)
+    cam, layout = PinholeCamera.from_params(sc.camera), MarkerLayout.from_runway(sc.runway)
+    block = VisionBlock(camera=cam, layout=layout, attitude_noise_sigma_rad=np.array([0.002, 0.002, 0.005]))
+    nav = _nav(t_s=40.0, x_m=120.0, h_m=0.0, t_last_fix_s=39.0, sigma_m=math.nan)
+    assert block._hint(nav=nav, R_body_to_runway=np.eye(3)) is None   # searched as a whole, never skipped

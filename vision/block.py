@@ -51,7 +51,7 @@ class VisionBlock:
         self.camera, self.layout, self.params = camera, layout, params
         self.attitude_var_rad2 = np.asarray(attitude_noise_sigma_rad, dtype=float) ** 2
 
-    def _with_attitude_uncertainty(self, *, fix: PoseFix, detections, euler_rad: np.ndarray) -> PoseFix:
+    def _with_attitude_uncertainty(self, *, fix: PoseFix, detections, euler_rad: np.ndarray) -> PoseFix | None:
         """Ground-ray fixes hang on the attitude: J = d p / d (roll, pitch, yaw) goes with the fix
         (``J_p_attitude_m_per_rad``) and the attitude's white noise into its covariance, J diag(sigma^2) J^T.
 
@@ -60,16 +60,18 @@ class VisionBlock:
         fixes as if independent; with J the filter holds it as one state (guidance/estimator.py).
         """
         J = np.zeros((3, 3))
-        h = self.params.attitude_step_rad
         p0 = np.asarray(fix.p_body_runway_m)
-        for k in range(3):   # forward differences: the fix is smooth in the attitude at this step size
-            e = euler_rad.copy()
-            e[k] += h
-            f = estimate_pose(detections, self.camera, self.layout,
-                              attitude=R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2]))
-            if f is None or f.method != fix.method:
-                return fix
-            J[:, k] = (np.asarray(f.p_body_runway_m) - p0) / h
+        for k in range(3):   # one-sided differences: the fix is smooth in the attitude at this step size
+            for h in (self.params.attitude_step_rad, -self.params.attitude_step_rad):
+                e = euler_rad.copy()
+                e[k] += h
+                f = estimate_pose(detections, self.camera, self.layout,
+                                  attitude=R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2]))
+                if f is not None and f.method == fix.method:
+                    J[:, k] = (np.asarray(f.p_body_runway_m) - p0) / h
+                    break
+            else:
+                return None   # the fix does not survive a 1 mrad attitude change either way: too fragile to use
         cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
         return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)), J_p_attitude_m_per_rad=frozen_array(J, (3, 3)))
 
@@ -78,7 +80,7 @@ class VisionBlock:
         estimate is tight and puts every marker out of the image (beyond the window margin, or behind the
         camera), so there is nothing to search for; None when the estimate is not tight enough to say."""
         sigma_h = math.sqrt(max(nav.cov_p_runway_m2[0, 0], nav.cov_p_runway_m2[1, 1]))
-        if not math.isfinite(nav.t_last_fix_s) or sigma_h > self.params.hint_max_sigma_m:
+        if not math.isfinite(nav.t_last_fix_s) or not sigma_h <= self.params.hint_max_sigma_m:   # NaN: not tight
             return None
         R_c2r, p_cam = self.camera.pose_in_runway(R_body_to_runway=R_body_to_runway, p_body_runway_m=nav.p_runway_m)
         pts = self.layout.positions_runway_m
@@ -86,14 +88,17 @@ class VisionBlock:
         depth = (pts - p_cam) @ R_c2r[:, 2]
         if not front.any():
             return False
-        # Widen the windows by the estimate's own position uncertainty seen at the nearest marker.
-        margin = self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[front].min())
+
+        def margin_px(seen: np.ndarray) -> float:
+            # the estimate's own position uncertainty, seen at the nearest of the markers ``seen``
+            return self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[seen].min())
         ok = front & self.camera.in_image(uv)
         if not ok.any():
             diameter_m = np.array([m.diameter_m for m in self.layout.markers])
             radius = self.camera.fx_px * diameter_m / 2.0 / np.where(front, depth, np.inf)
-            near = front & self.camera.in_image(uv, margin_px=-(margin + radius))
+            near = front & self.camera.in_image(uv, margin_px=-(margin_px(front) + radius))
             return None if near.any() else False
+        margin = margin_px(ok)
         predicted = tuple(
             PredictedMarker(color=m.color, u_px=float(uv[i, 0]), v_px=float(uv[i, 1]),
                             radius_px=float(self.camera.fx_px * m.diameter_m / 2.0 / depth[i]))
