@@ -22,10 +22,13 @@ State (runway frame, z down; 18 elements)::
 Why an EKF (filterpy ``ExtendedKalmanFilter``) and not a UKF: attitude is an
 input (the AHRS attitude rotates the specific force), not a state, so the
 process model is linear in x given the measured attitude, and so are the
-vision, GPS and barometer models.  The one nonlinear model, airspeed
-``|v - w|``, is smooth and nearly linear over the filter's uncertainty.  An
-EKF is then exact except for airspeed; a UKF would cost 31 sigma points per
-60 Hz step for no accuracy gained.
+vision, GPS and barometer models, the attitude bias entering them to first
+order (``J b_att``: the 3-marker fix's lever arm is about 10 % off at a 1 deg
+yaw bias).  The nonlinear ones, airspeed ``|v - w|`` and the rollout's
+sideways-velocity constraint (bilinear in v and the yaw bias), are smooth
+and nearly linear over the filter's uncertainty.  An EKF linearises no worse
+than that; a UKF would cost 37 sigma points per 60 Hz step for no accuracy
+gained.
 
 Process model, over dt with the last IMU sample held (zero-order hold):
 
@@ -45,7 +48,8 @@ plus a continuous white model-error acceleration (filterpy's
 Gauss-Markov discretisation ``sigma^2 (1 - phi_g^2)``.
 
 Measurement models: vision fix ``p + J_fix b_att`` (``J_fix``, the fix's
-``J_p_attitude_m_per_rad``, zero for PnP; R = the fix's covariance, which
+``J_p_attitude_m_per_rad``, zero for PnP, whose body position depends on
+the attitude only through the 0.3 m camera lever; R = the fix's covariance, which
 holds the pixel noise and the attitude's white noise only); GPS
 ``p + b_gps``; barometer ``-p_z + b_baro``; airspeed ``|v - (w_x, w_y, 0)|``.
 
@@ -127,7 +131,7 @@ class _Measurement:
     t_s: float
     z: np.ndarray         # (m, 1)
     R: np.ndarray         # (m, m)
-    H: np.ndarray | None = None   # (m, DIM_X) for the linear pseudo-measurements ("ground", "zupt")
+    H: np.ndarray | None = None   # (m, DIM_X) of the linear models given at the call ("vision", "ground", "zupt")
     gated: bool = True            # False: always applied (a ZUPT is the one measurement a drifted filter needs)
 
 
@@ -315,13 +319,10 @@ class MarkerNavEstimator:
         ekf.F, ekf.B, ekf.Q = tr.F, tr.B, tr.Q
         ekf.predict(u=tr.u)
 
-    # Measurement functions for filterpy (x is the (15, 1) state).
+    # Measurement functions for filterpy (x is the (18, 1) state).
     @staticmethod
     def _H(sensor: str, x: np.ndarray) -> np.ndarray:
-        if sensor == "vision":
-            H = np.zeros((3, DIM_X))
-            H[:, P_] = np.eye(3)
-        elif sensor == "gps":
+        if sensor == "gps":
             H = np.zeros((3, DIM_X))
             H[:, P_] = np.eye(3)
             H[:, BG_] = np.eye(3)
@@ -454,8 +455,11 @@ class MarkerNavEstimator:
         """Pseudo-measurements while the wheels are on the ground.
 
         Non-holonomic: the velocity across the heading and the vertical velocity are zero,
-        ``[-sin psi, cos psi, 0] v = 0`` and ``v_z = 0``: the rollout's dead reckoning cannot drift
-        sideways once the markers are behind.  Zero-velocity update (ZUPT), ``v = 0``, so that a
+        ``[-sin psi, cos psi, 0] v = 0`` at the true heading and ``v_z = 0``: the rollout's dead reckoning
+        cannot drift sideways once the markers are behind.  The measured heading is psi + b_psi, across
+        which the true velocity shows ``-b_psi (cos psi v_x + sin psi v_y)``: the model is
+        ``[-sin psi_m, cos psi_m, 0] v + (cos psi_m v_x + sin psi_m v_y) b_psi = 0``, linearised at the
+        estimate (a 1-sigma yaw bias at 15 m/s is 0.26 m/s across, the constraint's own sigma).  Zero-velocity update (ZUPT), ``v = 0``, so that a
         standing aircraft's velocity estimate does not wander off with the bias, when
 
         * every body rate and specific-force axis has looked steady for ``zupt_window_s``;
@@ -470,6 +474,7 @@ class MarkerNavEstimator:
         psi = imu.yaw_runway_rad
         H = np.zeros((2, DIM_X))
         H[0, 3], H[0, 4] = -math.sin(psi), math.cos(psi)
+        H[0, BT_.start + 2] = math.cos(psi) * self.ekf.x[3, 0] + math.sin(psi) * self.ekf.x[4, 0]
         H[1, 5] = 1.0
         self._add(_Measurement(sensor="ground", t_s=imu.t_s, z=np.zeros((2, 1)),
                                R=np.diag([p.ground_lateral_sigma_mps ** 2, p.ground_vertical_sigma_mps ** 2]), H=H))
@@ -492,8 +497,9 @@ class MarkerNavEstimator:
                                    R=np.eye(3) * p.zupt_sigma_mps ** 2, H=Hz, gated=False))
 
     def _at_rest(self, *, imu: ImuSample, f: np.ndarray) -> bool:
-        """The bias-corrected specific force equals gravity's reaction at the measured attitude (per axis)."""
-        R_b2l = R_body_to_level(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad, yaw_rad=0.0)
+        """The bias-corrected specific force equals gravity's reaction at the bias-corrected attitude (per axis)."""
+        R_b2l = R_body_to_level(roll_rad=imu.roll_rad - self.ekf.x[BT_.start, 0],
+                                pitch_rad=imu.pitch_rad - self.ekf.x[BT_.start + 1, 0], yaw_rad=0.0)
         f_rest = R_b2l.T @ np.array([0.0, 0.0, -self.params.gravity_mps2])
         residual = f - self.ekf.x[BA_, 0] - f_rest
         return float(np.max(np.abs(residual))) < self.params.zupt_rest_tolerance_mps2

@@ -140,7 +140,7 @@ class PoseFix:
     n_markers: int                  # markers used
     method: str                     # "pnp" or "ground_rays"
     # d p_body_runway_m / d (roll, pitch, yaw) of the measured attitude the fix was computed with, m/rad (runway
-    # frame); zero where the fix does not use the attitude (PnP).  The filter models the attitude sensor's bias
+    # frame); zero where the fix does not use the attitude (PnP: only through the 0.3 m camera lever, neglected).  The filter models the attitude sensor's bias
     # as a state and this is how a fix sees it; cov_runway_m2 then holds the attitude's white noise only.
     J_p_attitude_m_per_rad: Mat3 = field(default_factory=lambda: frozen_array(np.zeros((3, 3)), (3, 3)))
 

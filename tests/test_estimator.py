@@ -67,17 +67,20 @@ def test_position_nees_is_consistent_with_known_noise(monte_carlo):
 
 
 def _ground_ray_lever(state):
-    """d p_fix / d (roll, pitch, yaw) of a ground-ray fix on a 6 deg glide at range r from the markers:
-    the pitch moves the fix along the runway by r / tan(6 deg), the yaw across it by r, the roll by the height."""
+    """d p_fix / d (roll, pitch, yaw) of a ground-ray fix at range r from the markers on a 6 deg glide: an attitude
+    error turns the rays about the markers, so the fix moves by the rotation's cross product with the line of
+    sight, (-r cos g, 0, -r sin g) from marker to camera (x along the runway, z down): the pitch moves it mostly
+    in height (r cos g) and a little along (-r sin g), the yaw across (r), the roll across by the height
+    (r sin g).  (Of the size estimate_pose gives: 2 markers at 300 m, pitch column (-35, 0, 310) m/rad.)"""
     r = float(np.linalg.norm(state.p_runway_m)) + 40.0
     g = math.radians(6.0)
-    return np.array([[0.0, r / math.tan(g), 0.0], [r * math.tan(g), 0.0, r], [0.0, 0.0, 0.0]])
+    return np.array([[0.0, -r * math.sin(g), 0.0], [r * math.sin(g), 0.0, r], [0.0, r * math.cos(g), 0.0]])
 
 
 def test_ground_ray_fixes_with_the_attitude_bias_are_consistent_as_a_state_not_as_fix_noise():
     """Fixes that all carry the attitude sensor's one bias through their lever arm J (2-3 marker ground-ray
-    fixes: 0.3 deg of pitch bias is 8 m along the runway at 300 m).  With J the filter's attitude-bias state
-    takes it and the position NEES stays within its chi-square bounds; the same bias added to each fix's
+    fixes: 1 deg of heading bias is 5 m across the runway at 300 m, 0.3 deg of pitch 1.6 m in height).
+    With J the filter's attitude-bias state takes it and the position NEES stays within its chi-square bounds; the same bias added to each fix's
     covariance as if independent (J Sigma_bias J^T, no J) averages one error over many fixes and the filter
     becomes overconfident: its NEES leaves the bound."""
     att = SENSORS.attitude
