@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 
 COLORS = ("yellow", "blue", "green", "red")
+MIN_REQUIRED_PX = 4.0   # a marker with fewer pixels (in all, or visible) is not required of a detector
 
 # The imaging conditions of the paper's Table I, and its image counts
 # (without occlusion, with occlusion).  Total 300 images.
@@ -534,8 +535,8 @@ def synth_photo(rng: np.random.Generator, *, condition: str = "normal", occluded
         vis = float((cov * (1 - occ)).sum()) / total
         a, b = _ellipse_axes(cov)
         cut = x0 == 0 or y0 == 0 or x1 == W or y1 == H
-        # required only if at least 4 px of it can be seen (two occluders can hide a marker completely)
-        scored = (not cut) and total >= 4.0 and vis * total >= 4.0
+        # required only if at least MIN_REQUIRED_PX of it can be seen (two occluders can hide one completely)
+        scored = (not cut) and total >= MIN_REQUIRED_PX and vis * total >= MIN_REQUIRED_PX
         truths.append(MarkerTruth(color=color, p_world_m=(cx, cy, 0.0), u_px=float(u), v_px=float(v),
                                   semi_major_px=a, semi_minor_px=b, visible_fraction=vis,
                                   bbox=(int(x0), int(y0), int(x1), int(y1)), mask=m[y0:y1, x0:x1].copy(),

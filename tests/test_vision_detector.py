@@ -225,3 +225,14 @@ def test_vision_min_channel_is_the_per_pixel_minimum(shape):
     img = np.random.default_rng(shape[1]).integers(0, 256, size=(*shape, 3), dtype=np.uint8)
     assert np.array_equal(min_channel(img), img.min(axis=2))
     assert np.array_equal(min_channel(img[:, ::-1]), img[:, ::-1].min(axis=2))      # a non-contiguous view
+
+
+def test_channel_masks_equal_the_inrange_mask_for_every_colour_range():
+    """The detector's split-channel masks (a hue look-up, chroma and V thresholds) against cv2.inRange on the
+    three-channel features, for the calibrated ranges (red wraps through hue 0) and random features."""
+    from vision.detector import ColorThresholds, _channel_mask, _hue_mask
+    rng = np.random.default_rng(3)
+    hsv = rng.integers(0, 256, (97, 131, 3), dtype=np.uint8)
+    h, c, v = (np.ascontiguousarray(hsv[:, :, k]) for k in range(3))
+    for color, r in ColorThresholds.load().blob.items():
+        assert np.array_equal(_channel_mask(h=h, c=c, v=v, rng_=r), _hue_mask(hsv, r)), color

@@ -502,13 +502,16 @@ def _at_least(plane: np.ndarray, level: int) -> np.ndarray:
 
 @cache
 def _hue_lut(rng_: ColorRange) -> np.ndarray:
+    """(256,) uint8, read-only (one table per range, shared): 255 for the hues inside ``rng_``, else 0."""
     hue = np.arange(U8_LEVELS)
     inside = ((hue >= rng_.hue_lo) & (hue <= rng_.hue_hi) if rng_.hue_lo <= rng_.hue_hi
               else (hue >= rng_.hue_lo) | (hue <= rng_.hue_hi))
-    return np.where(inside, 255, 0).astype(np.uint8)
+    lut = np.where(inside, 255, 0).astype(np.uint8)
+    lut.flags.writeable = False
+    return lut
 
 
-def _channel_mask(h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange) -> np.ndarray:
+def _channel_mask(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange) -> np.ndarray:
     """:func:`_hue_mask` (bit-identical) from the split channels: one table look-up and one or two thresholds
     on single channels, about 4x faster than ``cv2.inRange`` on the 3-channel image."""
     mask = cv2.LUT(h, _hue_lut(rng_))
@@ -519,7 +522,7 @@ def _channel_mask(h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange)
     return mask
 
 
-def _growth_range(ranges: dict[str, ColorRange], color: str, hp: HysteresisParams) -> ColorRange:
+def _growth_range(*, ranges: dict[str, ColorRange], color: str, hp: HysteresisParams) -> ColorRange:
     """``color``'s range loosened for blob growth (:class:`HysteresisParams`)."""
     r = ranges[color]
     lo, hi = r.hue_lo, r.hue_hi if r.hue_lo <= r.hue_hi else r.hue_hi + U8_LEVELS      # unwrapped, hi >= lo
@@ -530,13 +533,15 @@ def _growth_range(ranges: dict[str, ColorRange], color: str, hp: HysteresisParam
         olo, ohi = o.hue_lo, o.hue_hi if o.hue_lo <= o.hue_hi else o.hue_hi + U8_LEVELS
         gap_up = (olo - hi) % U8_LEVELS           # from this range's top up to the other's bottom
         gap_down = (lo - ohi) % U8_LEVELS         # from the other's top up to this range's bottom
+        if (olo - lo) % U8_LEVELS <= hi - lo or (lo - olo) % U8_LEVELS <= ohi - olo:
+            pad_lo = pad_hi = 0                   # the ranges overlap: no room to grow into
         pad_hi = min(pad_hi, gap_up // 2)
         pad_lo = min(pad_lo, gap_down // 2)
     return ColorRange(hue_lo=(lo - pad_lo) % U8_LEVELS, hue_hi=(hi + pad_hi) % U8_LEVELS,
                       sat_min=int(math.ceil(hp.chroma_frac * r.sat_min)), val_min=r.val_min)
 
 
-def _grown_mask(loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The connected components (8-connected) of ``loose_mask`` (or ``mask``) that hold a ``seeds`` pixel
     (a flood fill from one pixel of each seed blob: the cost scales with the grown area, not the frame)."""
     lo = cv2.bitwise_or(loose_mask, mask)
@@ -626,7 +631,7 @@ class MarkerDetector:
 
         hp = self.params.hysteresis
 
-        def test(cnt, mask, color: str, reject, grown: bool = False) -> bool:
+        def test(cnt, *, mask, color: str, reject, grown: bool = False) -> bool:
             """Test one contour of ``mask``; append a detection and return True if it passes.  ``reject``
             records a rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs are tested next)."""
             if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
@@ -706,10 +711,10 @@ class MarkerDetector:
         for color in region.colors:
             cal = self.thresholds.blob[color]
             if not hp.enabled:
-                mask = _channel_mask(hue, sat, val, cal)
+                mask = _channel_mask(h=hue, c=sat, v=val, rng_=cal)
             else:
                 # the masks from shared planes (bit-identical to _channel_mask of each range)
-                loose_range = _growth_range(self.thresholds.blob, color, hp)
+                loose_range = _growth_range(ranges=self.thresholds.blob, color=color, hp=hp)
                 chroma_ok = _at_least(sat, cal.sat_min)
                 mask = cv2.bitwise_and(cv2.LUT(hue, _hue_lut(cal)), chroma_ok)
                 if cal.val_min > 0:
@@ -731,15 +736,15 @@ class MarkerDetector:
                     loose = cv2.bitwise_and(loose_hue, _at_least(sat, loose_range.sat_min))
                     if loose_range.val_min > 0:
                         loose = cv2.bitwise_and(loose, _at_least(val, loose_range.val_min))
-                    grown = _grown_mask(loose, seeds, mask)
+                    grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
                     accepted = np.zeros_like(mask)
                     for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
-                        if test(cnt, grown, color, lambda why: count("grown_" + why), grown=True):
+                        if test(cnt, mask=grown, color=color, reject=lambda why: count("grown_" + why), grown=True):
                             cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED)
                     mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
             for cnt in contours:
-                test(cnt, mask, color, count)
+                test(cnt, mask=mask, color=color, reject=count)
         return found
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,

@@ -93,7 +93,7 @@ def _sigmas(dets, params: PoseParams) -> np.ndarray:
     return np.array([max(params.sigma_min_px, params.sigma_per_radius * d.radius_px) for d in dets])
 
 
-def _assignments(dets, layout: MarkerLayout, limit: int):
+def _assignments(*, dets, layout: MarkerLayout, limit: int):
     """All injective maps detection -> layout marker index with matching colours."""
     cands = [[m.index for m in layout.markers if m.color == d.color] for d in dets]
     if any(not c for c in cands):
@@ -184,7 +184,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     if attitude is not None:
         R_att = np.asarray(attitude, dtype=np.float64) @ camera.R_cam_to_body
     best = None
-    for combo in _assignments(dets, layout, params.max_assignments):
+    for combo in _assignments(dets=dets, layout=layout, limit=params.max_assignments):
         P = P_all[list(combo)]
         if n >= 4:
             for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv):
