@@ -92,16 +92,15 @@ class VisionBlock:
         def margin_px(seen: np.ndarray) -> float:
             # the estimate's own position uncertainty, seen at the nearest of the markers ``seen``
             return self.params.hint_margin_px + self.camera.fx_px * 2.0 * sigma_h / float(depth[seen].min())
+        diameter_m = np.array([m.diameter_m for m in self.layout.markers])
+        radius_px = self.camera.fx_px * diameter_m / 2.0 / np.where(front, depth, np.inf)   # 0 behind the camera
         ok = front & self.camera.in_image(uv)
         if not ok.any():
-            diameter_m = np.array([m.diameter_m for m in self.layout.markers])
-            radius = self.camera.fx_px * diameter_m / 2.0 / np.where(front, depth, np.inf)
-            near = front & self.camera.in_image(uv, margin_px=-(margin_px(front) + radius))
+            near = front & self.camera.in_image(uv, margin_px=-(margin_px(front) + radius_px))
             return None if near.any() else False
         margin = margin_px(ok)
         predicted = tuple(
-            PredictedMarker(color=m.color, u_px=float(uv[i, 0]), v_px=float(uv[i, 1]),
-                            radius_px=float(self.camera.fx_px * m.diameter_m / 2.0 / depth[i]))
+            PredictedMarker(color=m.color, u_px=float(uv[i, 0]), v_px=float(uv[i, 1]), radius_px=float(radius_px[i]))
             for i, m in enumerate(self.layout.markers) if ok[i])
         return DetectionHint(predicted=predicted, search_margin_px=margin, camera=self.camera,
                              R_body_to_runway=R_body_to_runway)

@@ -412,19 +412,33 @@ def min_channel(img: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(cv2.erode(rows, triple, anchor=(1, 0))[:, 1::3])
 
 
+def _min_channel_block_means(img: np.ndarray, params: FeatureParams) -> np.ndarray:
+    """Per ``bg_downsample`` block: the mean of min(R, G, B)."""
+    H, W = img.shape[:2]
+    k = params.bg_downsample
+    return cv2.resize(min_channel(img), (max(W // k, 1), max(H // k, 1)), interpolation=cv2.INTER_AREA)
+
+
+def _gate_black(block_means: np.ndarray, params: FeatureParams) -> np.ndarray:
+    """The gate's black level per block: the darkest block mean within ``veil_gate_blocks`` square."""
+    return cv2.erode(block_means, np.ones((params.veil_gate_blocks, params.veil_gate_blocks), np.uint8))
+
+
+def _typical_black_dn(gate_black: np.ndarray) -> float:
+    """A frame's typical black level: the median over its blocks of the gate's black level."""
+    return float(np.median(gate_black))
+
+
 def black_level_blocks(img: np.ndarray, params: FeatureParams) -> tuple[np.ndarray, np.ndarray]:
     """Per ``bg_downsample`` block: the darkest block mean of the min channel within ``veil_blocks`` square
     (for the headroom) and within ``veil_gate_blocks`` square (for the gate)."""
-    H, W = img.shape[:2]
-    k = params.bg_downsample
-    small = cv2.resize(min_channel(img), (max(W // k, 1), max(H // k, 1)), interpolation=cv2.INTER_AREA)
-    return (cv2.erode(small, np.ones((params.veil_blocks, params.veil_blocks), np.uint8)),
-            cv2.erode(small, np.ones((params.veil_gate_blocks, params.veil_gate_blocks), np.uint8)))
+    small = _min_channel_block_means(img, params)
+    return cv2.erode(small, np.ones((params.veil_blocks, params.veil_blocks), np.uint8)), _gate_black(small, params)
 
 
 def frame_black_level_dn(img: np.ndarray, params: FeatureParams) -> float:
-    """The frame's typical black level: median over its blocks of the gate's black level."""
-    return float(np.median(black_level_blocks(img, params)[1]))
+    """The frame's typical black level (:func:`_typical_black_dn`), as the veil gate compares windows with it."""
+    return _typical_black_dn(_gate_black(_min_channel_block_means(img, params), params))
 
 
 def ground_blocks(*, camera, R_cam_to_runway: np.ndarray, x0: int, y0: int, w: int, h: int,
@@ -459,7 +473,7 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     bw, bh = feature_blur_px(img, params) if blur_px is None else blur_px
     black, gate_black = black_level_blocks(img, params)
     if frame_black_dn is None:
-        frame_black_dn = float(np.median(gate_black))
+        frame_black_dn = _typical_black_dn(gate_black)
     if bw > 1 or bh > 1:
         img = cv2.blur(img, (bw, bh))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
@@ -511,14 +525,18 @@ def _hue_lut(rng_: ColorRange) -> np.ndarray:
     return lut
 
 
-def _channel_mask(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange) -> np.ndarray:
+def _channel_mask(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange,
+                  hue_in: np.ndarray | None = None, chroma_ok: np.ndarray | None = None) -> np.ndarray:
     """:func:`_hue_mask` (bit-identical) from the split channels: one table look-up and one or two thresholds
-    on single channels, about 4x faster than ``cv2.inRange`` on the 3-channel image."""
-    mask = cv2.LUT(h, _hue_lut(rng_))
-    if rng_.sat_min > 0:
-        mask = cv2.bitwise_and(mask, cv2.threshold(c, rng_.sat_min - 1, 255, cv2.THRESH_BINARY)[1])
+    on single channels, about 4x faster than ``cv2.inRange`` on the 3-channel image.  ``hue_in`` and
+    ``chroma_ok``, where the caller has them already, are ``rng_``'s hue-range and chroma planes."""
+    mask = cv2.LUT(h, _hue_lut(rng_)) if hue_in is None else hue_in
+    if chroma_ok is not None:
+        mask = cv2.bitwise_and(mask, chroma_ok)
+    elif rng_.sat_min > 0:
+        mask = cv2.bitwise_and(mask, _at_least(c, rng_.sat_min))
     if rng_.val_min > 0:
-        mask = cv2.bitwise_and(mask, cv2.threshold(v, rng_.val_min - 1, 255, cv2.THRESH_BINARY)[1])
+        mask = cv2.bitwise_and(mask, _at_least(v, rng_.val_min))
     return mask
 
 
@@ -716,9 +734,7 @@ class MarkerDetector:
                 # the masks from shared planes (bit-identical to _channel_mask of each range)
                 loose_range = _growth_range(ranges=self.thresholds.blob, color=color, hp=hp)
                 chroma_ok = _at_least(sat, cal.sat_min)
-                mask = cv2.bitwise_and(cv2.LUT(hue, _hue_lut(cal)), chroma_ok)
-                if cal.val_min > 0:
-                    mask = cv2.bitwise_and(mask, _at_least(val, cal.val_min))
+                mask = _channel_mask(h=hue, c=sat, v=val, rng_=cal, chroma_ok=chroma_ok)
                 loose_hue = None
                 seed_mask = mask
                 if clipped is not None:
@@ -733,9 +749,7 @@ class MarkerDetector:
                 if cv2.countNonZero(seeds):
                     if loose_hue is None:
                         loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
-                    loose = cv2.bitwise_and(loose_hue, _at_least(sat, loose_range.sat_min))
-                    if loose_range.val_min > 0:
-                        loose = cv2.bitwise_and(loose, _at_least(val, loose_range.val_min))
+                    loose = _channel_mask(h=hue, c=sat, v=val, rng_=loose_range, hue_in=loose_hue)
                     grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
                     accepted = np.zeros_like(mask)
                     for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
