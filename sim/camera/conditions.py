@@ -517,7 +517,7 @@ class ImagingPipeline:
             cv2.scaleAdd(sweep[start:stop], 0.5 ** level, grid[rows], dst=xy[rows])
             cv2.remap(acc, xy[rows], None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
             cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
-        out = np.empty_like(lin)
+        out = self._buffer("blurred", channels=3)           # kept, as the other work arrays
         out[:a], out[b:] = lin[:a], lin[b:]                 # rows that move less than MIN_BLUR_PX
         cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=out[a:b])
         return out

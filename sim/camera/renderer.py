@@ -276,20 +276,20 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
     cam_pos = _float32(scene.get_pose(scene.main_camera_node)[:3, 3])
     box = getattr(self, "_msaa_box", FULL_FRAME)
     if box is FULL_FRAME or self._main_fb_ms == self._main_fb:
-        _issue_draws(self, scene, draws, V, P, cam_pos)
+        _issue_draws(self, scene=scene, draws=draws, V=V, P=P, cam_pos=cam_pos)
     else:
         # The whole frame with 1 sample, then the box again with 4 (the scissor also limits the clear); the
         # read-back resolves the box over the 1-sample pixels.  Inside the box every pixel is that of a
         # full-frame 4x render: each pixel's samples see the same triangles either way.
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-        _issue_draws(self, scene, draws, V, P, cam_pos)
+        _issue_draws(self, scene=scene, draws=draws, V=V, P=P, cam_pos=cam_pos)
         if box is not None:
             x0, y0, x1, y1 = box
             glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb_ms)
             glEnable(GL_SCISSOR_TEST)
             glScissor(x0, self._main_fb_dims[1] - y1, x1 - x0, y1 - y0)
             try:
-                _issue_draws(self, scene, draws, V, P, cam_pos)
+                _issue_draws(self, scene=scene, draws=draws, V=V, P=P, cam_pos=cam_pos)
             finally:
                 glDisable(GL_SCISSOR_TEST)
     glFlush()
@@ -305,7 +305,7 @@ def _pyrender_full_frame_pass(self, scene, flags, seg_node_map):
         self._msaa_box = box
 
 
-def _issue_draws(renderer, scene, draws, V, P, cam_pos) -> None:
+def _issue_draws(renderer, *, scene, draws, V, P, cam_pos) -> None:
     """Clear the bound framebuffer and issue ``draws`` (from :func:`_flat_forward_pass`) with pyrender's GL state.
 
     ``V``, ``P``, ``cam_pos`` and the draws' poses are float32 arrays, set through ``renderer._gl_calls``.
