@@ -1,9 +1,17 @@
 """The closed loop.
 
-One control tick, in a fixed order: read the aircraft, (camera, vision: later
-issues), navigation, guidance, apply the command, log, advance the aircraft.
-Everything else (building the blocks, writing the outcome) happens outside
-the loop body.
+One control tick, in a fixed order: read the aircraft; on camera ticks begin the frame (submit its draws);
+sensors; vision; finish the frame; navigation; guidance, apply the command; log; advance the aircraft.
+Everything else (building the blocks, writing the outcome) happens outside the loop body.
+
+Vision runs one camera frame behind (``Simulation.pipelined``) wherever the fix latency allows it: on a
+camera tick it processes the previous camera tick's frame, with the attitude and estimate of that frame's
+capture tick, while Mesa's software rasteriser draws this tick's frame on its own threads (between
+``camera.begin`` and ``camera.finish``).  A fix reaches the filter ``sensors.vision.latency_s`` after its
+capture, so with a latency of at least one camera period the filter gets every fix at the same tick as
+when vision runs in the frame's own tick, and the run is the same: outcome, step log (the rows from a
+capture tick on are held until its frame is processed) and LANDING_TARGETs (sent later, stamped with the
+capture time).  On 2 cores this hides most of the rasterisation (about 4 ms of a 640x480 frame).
 """
 from __future__ import annotations
 
@@ -13,7 +21,7 @@ import os
 import signal
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +46,16 @@ from sim.telemetry import TelemetryOptions, TelemetryWriter
 
 class OutputError(RuntimeError):
     """The output directory cannot be used; the message says what to do."""
+
+
+@dataclass(frozen=True)
+class _Captured:
+    """A camera frame with what vision processes it with, as they were at its capture tick."""
+
+    frame: object                               # CameraFrame, None where a camera fault dropped it
+    euler_rad: tuple[float, float, float]       # measured roll, pitch, yaw against the runway at capture, rad
+    nav_before: object                          # NavEstimate before the capture tick's update (the hint), or None
+    nav_after: object = None                    # NavEstimate after it (drawn on the video frame)
 
 
 @dataclass(frozen=True)
@@ -148,10 +166,13 @@ class Simulation:
     """The blocks of one run, wired in the order of the block diagram."""
 
     def __init__(self, scenario: Scenario, *, out_dir: Path, telemetry: TelemetryOptions | None = None,
-                 video: bool = False, renderer_pool=None, time_stages: bool = False):
+                 video: bool = False, renderer_pool=None, time_stages: bool = False,
+                 pipeline_vision: bool | None = None):
         """``renderer_pool``: a :class:`sim.camera.pool.RendererPool` to take the camera renderer from (and
         leave it open in) instead of building one for this run alone.  ``time_stages``: record the wall time
-        of each block of the loop in ``self.timer.seconds`` (the benchmarks do)."""
+        of each block of the loop in ``self.timer.seconds`` (the benchmarks do).  ``pipeline_vision``: run
+        vision one camera frame behind, while the next frame rasterises (None: wherever the vision latency
+        allows it, see below; the run is the same either way, tests/test_landing.py compares)."""
         self.scenario = scenario
         self.out_dir = out_dir
         self.rng = np.random.default_rng(scenario.seed)
@@ -214,8 +235,20 @@ class Simulation:
         self.frames_rendered = 0
         self.nav_stats = NavigationStats(runway_length_m=scenario.runway.length_m)
         self._vision_result = None   # the latest frame's VisionResult
-        self._R_measured = np.eye(3)  # the attitude the latest frame was processed with
         self._last_frame_t_s = -math.inf  # capture time of the latest frame vision processed
+        self._captured = None        # pipelined: the latest frame, for vision at the next camera tick
+        self._held: list[dict] = []  # pipelined: step-log rows from the latest frame's capture tick on
+        self._overlay_nav = None     # the estimate drawn on the frame being filmed (that of its capture tick)
+        # Vision one camera frame behind, overlapping the next frame's rasterisation, where that changes
+        # nothing: a fix reaches the filter sensors.vision.latency_s after capture, so a frame's fix is needed
+        # no sooner than the next camera tick when the latency is at least a camera period.
+        camera_period_s = self.camera_period / self.clock.base_rate_hz if self.camera_period else math.inf
+        latency_s = scenario.sensors.vision.latency_s
+        self.pipelined = (self.vision_nav and latency_s >= camera_period_s - 1e-9 if pipeline_vision is None
+                          else bool(pipeline_vision) and self.vision_nav)
+        if self.pipelined and latency_s < camera_period_s - 1e-9:
+            raise ParamError(f"pipelined vision needs sensors.vision.latency_s ({latency_s} s) of at least a camera "
+                             f"period ({camera_period_s} s); raise the latency or leave pipeline_vision unset")
         self.timer = StageTimer(enabled=time_stages)
         self._nav = None             # the latest NavEstimate
         self.telemetry = TelemetryWriter.for_run(scenario=scenario, runway_frame=self.aircraft.frame, out_dir=out_dir,
@@ -234,33 +267,29 @@ class Simulation:
                 t_s = clock.time_s(tick)
                 state = aircraft.state(tick=tick, t_s=t_s)
                 lap("aircraft")
-                frame = None
-                if self.camera is not None and tick % self.camera_period == 0:
-                    frame = self.camera.render(state)
+                camera_tick = self.camera is not None and tick % self.camera_period == 0
+                if camera_tick:
+                    self.camera.begin(state)   # rasterised on Mesa's own threads until camera.finish
                     self.frames_rendered += 1
-                    frame = self.faults.camera_frame(frame, state=state)  # faults: hook
                     lap("camera")
-                # vision_result: this tick's frame's, None when vision did not process one (none, or stale)
+                # seen: the frame vision handled this tick, with its result (None: none handled this tick)
                 if self.vision_nav:
-                    nav, vision_result = self._vision_navigation(state=state, frame=frame, tick=tick, lap=lap)
+                    nav, seen = self._vision_navigation(state=state, camera_tick=camera_tick, tick=tick, lap=lap)
                 else:
-                    nav, vision_result = nav_block.update(state), None
+                    seen = (self._finish_frame(state), None) if camera_tick else None
+                    nav = nav_block.update(state)
                     lap("navigation")
                 self._nav = nav
                 cmd = guidance.update(nav)
                 aircraft.apply(cmd)
                 lap("guidance")
-                if frame is not None and self.video is not None:
-                    self.video.write(frame)
                 self.monitor.observe(state)
-                self.nav_stats.observe(state=state, nav=nav, frame=frame, vision=vision_result,
-                                       acquired=getattr(nav_block, "acquired", True))
-                self.log.append(self._row(state=state, nav=nav, cmd=cmd))
+                self.nav_stats.observe(state=state, nav=nav, acquired=getattr(nav_block, "acquired", True))
+                self._count(seen)
+                self._log(self._row(state=state, nav=nav, cmd=cmd), seen=seen, camera_tick=camera_tick)
                 self.telemetry.on_transitions(guidance.transitions)
                 self.telemetry.on_control_tick(state=state, nav=nav, cmd=cmd, phase=guidance.phase)
-                if vision_result is not None:
-                    self.telemetry.on_detections(t_s=frame.t_s, detections=vision_result.detections,
-                                                 R_body_to_runway=self._R_measured)
+                self._show(seen)
                 lap("logging")
                 if stop:
                     ended_by = "aborted"
@@ -273,6 +302,11 @@ class Simulation:
                 aircraft.step(self.control_period)
                 tick += self.control_period
                 lap("aircraft")
+            if self.pipelined:               # the last frame, still waiting for the next camera tick
+                last = None if self._captured is None else self._see(self._captured)
+                self._count(last)
+                self._show(last)
+                self._log(None, seen=last, camera_tick=True)
         finally:
             own_camera = self.camera if self._own_camera else None
             _close_all(self.log.close, self.telemetry.close,
@@ -285,37 +319,113 @@ class Simulation:
         _write_json_atomic(self.out_dir / "outcome.json", summary)
         return RunResult(outcome=outcome, out_dir=self.out_dir, summary=summary)
 
-    def _vision_navigation(self, *, state, frame, tick: int, lap):
+    def _vision_navigation(self, *, state, camera_tick: bool, tick: int, lap):
         """Sensors, then (on camera ticks) the vision block, then the estimator: the estimate never sees the truth.
 
-        Returns the estimate and this frame's VisionResult, None without a new frame: a stale (frozen) one
-        is skipped, so its predecessor's detections are never counted, sent or applied twice."""
+        Returns the estimate and ``(captured, result)`` for the frame vision handled this tick (``result`` None
+        for a stale frame: a frozen frame is skipped, so its predecessor's detections are never counted, sent
+        or applied twice), or None.  With ``pipelined`` vision a camera tick handles the previous camera
+        tick's frame while Mesa rasterises this one (between ``camera.begin`` and ``camera.finish``)."""
+        nav_before = self._nav
         readings = self.faults.sensor_readings(self.sensors.measure(state))  # faults: hook
         if tick == 0:
             self.navigation.initialise(prior=self.sensors.initial_prior(state), readings=readings)
         if readings.imu is not None:
             self._imu = readings.imu
         lap("sensors")
-        fix, result = None, None
-        if frame is not None and frame.t_s <= self._last_frame_t_s:
-            frame = None   # a stale (frozen) frame carries no new information: never re-apply its fix
-        if frame is not None:
-            self._last_frame_t_s = frame.t_s
-            imu = self._imu
-            euler = (imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad)
-            self._R_measured = R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1], yaw_rad=euler[2])
-            result = self._vision_result = self.vision.process(frame, euler_rad=euler, nav=self._nav)
-            fix = result.fix
+        seen = None
+        if camera_tick and self.pipelined and self._captured is not None:
+            seen = self._see(self._captured)
             lap("vision")
+        captured = None
+        if camera_tick:
+            imu = self._imu
+            captured = _Captured(frame=self._finish_frame(state), nav_before=nav_before,
+                                 euler_rad=(imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad))
+            lap("camera")
+            if not self.pipelined:
+                seen = self._see(captured)
+                lap("vision")
+        fix = None if seen is None or seen[1] is None else seen[1].fix
         nav = self.navigation.update(readings=readings, fix=fix)
+        if captured is not None:
+            captured = replace(captured, nav_after=nav)
+            if self.pipelined:
+                self._captured = captured
+            else:
+                seen = (captured, seen[1])
         lap("estimator")
-        return nav, result
+        return nav, seen
+
+    def _finish_frame(self, state):
+        """This camera tick's frame, begun at the top of the tick, through the camera fault hook."""
+        return self.faults.camera_frame(self.camera.finish(), state=state)  # faults: hook
+
+    def _see(self, captured: "_Captured"):
+        """Vision on a captured frame with the attitude and estimate of its capture tick: ``(captured, result)``,
+        the result None for a stale (frozen) frame."""
+        self._captured = None
+        frame = captured.frame
+        if frame is None or frame.t_s <= self._last_frame_t_s:
+            return captured, None   # a stale (frozen) frame carries no new information: never re-apply its fix
+        self._last_frame_t_s = frame.t_s
+        result = self.vision.process(frame, euler_rad=captured.euler_rad, nav=captured.nav_before)
+        return captured, result
+
+    @staticmethod
+    def _parts(seen):
+        """(frame, measured euler or None, estimate drawn on it, VisionResult or None) of a handled frame."""
+        captured, result = seen
+        if isinstance(captured, _Captured):
+            return captured.frame, captured.euler_rad, captured.nav_after, result
+        return captured, None, None, result
+
+    def _log(self, row: dict | None, *, seen, camera_tick: bool) -> None:
+        """Append this tick's step-log row (None: only write what is held), with the detections of its frame.
+
+        Pipelined, a frame's detections are known a camera period after its capture, so the rows from a
+        capture tick on are held until then and written as the sequential loop writes them: the log is the
+        same either way."""
+        result = None if seen is None else seen[1]
+        if result is not None:
+            target = self._held[0] if self.pipelined else row
+            target["detections"], target["fix"] = len(result.detections), result.fix is not None
+        if not self.pipelined:
+            self.log.append(row)
+            return
+        if camera_tick:       # the held rows' frame is handled: write them; this tick's frame waits for the next
+            for held in self._held:
+                self.log.append(held)
+            self._held.clear()
+        if row is not None:
+            self._held.append(row)
+
+    def _count(self, seen) -> None:
+        """Score a frame handled this tick (vision's, or on truth navigation the rendered one)."""
+        if seen is not None and self._parts(seen)[0] is not None:
+            self.nav_stats.on_frame(vision=seen[1])
+
+    def _show(self, seen) -> None:
+        """Send a handled frame's detections and film it with its overlay."""
+        if seen is None:
+            return
+        frame, euler, nav, result = self._parts(seen)
+        if frame is None:
+            return
+        if result is not None:
+            self._vision_result = result
+            self.telemetry.on_detections(t_s=frame.t_s, detections=result.detections,
+                                         R_body_to_runway=R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1],
+                                                                          yaw_rad=euler[2]))
+        if self.video is not None:
+            self._overlay_nav = self._nav if nav is None else nav
+            self.video.write(frame)
 
     def _draw_overlay(self, image_bgr, frame) -> None:
         """The video's overlay: this run's latest vision result, estimate and phase (sim/camera/video.py)."""
         from sim.camera.video import draw_navigation_overlay
 
-        draw_navigation_overlay(image_bgr, frame, vision_result=self._vision_result, nav=self._nav,
+        draw_navigation_overlay(image_bgr, frame, vision_result=self._vision_result, nav=self._overlay_nav,
                                 camera=None if self.vision is None else self.vision.camera,
                                 phase=self.guidance.phase.value)
 
@@ -350,9 +460,10 @@ class Simulation:
             "elevator_pos_rad": state.elevator_pos_rad, "aileron_pos_rad": state.aileron_pos_rad,
             "rudder_pos_rad": state.rudder_pos_rad, "flap_pos_deg": state.flap_pos_deg,
             "throttle_pos_norm": state.throttle_norm,
-            # detections on this tick's frame; -1 on ticks without a new frame (0 is a frame without markers)
-            "detections": self.nav_stats.last_detections,
-            "fix": self.nav_stats.last_fix,
+            # detections on this tick's frame; -1 on ticks without a new frame (0 is a frame without markers);
+            # set by _log once vision has processed the frame
+            "detections": -1,
+            "fix": False,
         }
 
     def _summary(self, *, outcome: Outcome, state, wall_s: float, stop: StopFlag) -> dict:

@@ -23,11 +23,10 @@ class NavigationStats:
         self.fixes = 0
         self.acquisition_range_m = math.nan
         self.acquisition_t_s = math.nan
-        self.last_detections = -1
-        self.last_fix = False
         self.max_error_m = 0.0
 
-    def observe(self, *, state, nav, frame, vision, acquired: bool) -> None:
+    def observe(self, *, state, nav, acquired: bool) -> None:
+        """Once per control tick."""
         (nx, ny, nz), (x, y, z) = nav.p_runway_m.tolist(), state.p_runway_m.tolist()
         error = (nx - x, ny - y, nz - z)
         self.max_error_m = max(self.max_error_m, math.hypot(*error))
@@ -36,17 +35,17 @@ class NavigationStats:
                 self.error_at_height[h] = np.array(error)
         if self.error_at_touchdown is None and state.any_weight_on_wheels:
             self.error_at_touchdown = np.array(error)
-        self.last_detections, self.last_fix = -1, False
-        if frame is not None:
-            self.frames += 1
-            if vision is not None:
-                self.last_detections = len(vision.detections)
-                self.last_fix = vision.fix is not None
-                self.frames_with_detections += bool(vision.detections)
-                self.fixes += vision.fix is not None
         if acquired and not math.isfinite(self.acquisition_range_m) and nav.source == "vision":
             self.acquisition_range_m = float(np.linalg.norm(state.p_runway_m))
             self.acquisition_t_s = state.t_s
+
+    def on_frame(self, *, vision) -> None:
+        """A camera frame handled: ``vision`` its VisionResult, None where vision did not process it (truth
+        navigation, or a stale frame)."""
+        self.frames += 1
+        if vision is not None:
+            self.frames_with_detections += bool(vision.detections)
+            self.fixes += vision.fix is not None
 
     def summary(self, *, source: str, navigation) -> dict:
         def err(e):

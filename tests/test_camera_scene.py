@@ -13,6 +13,7 @@ from tests.camera_helpers import paint_share, scenario_with
 from sim.regression import scenario_files
 from sim.camera.approach import approach_state, make_state, render_approach_frame, rotation_body_to_runway
 from sim.camera.renderer import CameraRenderer
+from sim.camera.gl import RenderError
 from sim.camera.scene import chord_offset_for_fraction, make_occluder, segment_fraction
 from sim.camera.video import VideoWriter, draw_time
 from sim.camera_params import CONDITION_CHOICES, CameraParams, ImagingParams
@@ -117,6 +118,28 @@ def test_camera_same_seed_same_frames_other_seed_differs():
     assert not np.array_equal(a1, a2)            # the noise is fresh each frame
     assert not np.array_equal(a1, c1)
     assert ghosts_a == ghosts_b and ghosts_a != ghosts_c
+
+
+def test_camera_begun_frame_finished_after_other_work_is_the_synchronous_frame():
+    """begin() submits and returns, finish() reads back: with other GL-free work between them (the loop's
+    vision) the frame is the one render_view draws in one go, and begin/finish out of turn are clear errors."""
+    sc = scenario_with(width=320, height=240)
+    states = [approach_state(sc, distance_m=d) for d in (200.0, 60.0)]
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
+        for st in states:
+            R, p = r.camera.pose_in_runway(R_body_to_runway=st.R_body_to_runway, p_body_runway_m=st.p_runway_m)
+            plain = r.render_view(R_cam_to_runway=R, p_cam_runway_m=p).copy()
+            r.begin(st, conditions=())
+            busy = np.linalg.norm(np.random.default_rng(1).random((300, 300)) @ np.ones(300))   # not GL
+            frame = r.finish()
+            assert busy > 0 and np.array_equal(frame.image_rgb, plain)
+            assert frame.t_s == st.t_s and np.allclose(frame.p_cam_runway_m, p)
+        r.begin(states[0])
+        with pytest.raises(RenderError, match="finish"):
+            r.begin(states[1])
+        r.finish()
+        with pytest.raises(RenderError, match="begin"):
+            r.finish()
 
 
 def test_camera_render_approach_frame_writes_a_png(tmp_path):

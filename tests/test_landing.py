@@ -91,6 +91,39 @@ def test_same_seed_same_vision_run_twice_in_one_process(tmp_path):
     assert _step_log_bytes(tmp_path / "a") == _step_log_bytes(tmp_path / "b")
 
 
+def test_vision_one_frame_behind_flies_the_same_run(tmp_path):
+    """Vision pipelined one camera frame behind (overlapping the next frame's rasterisation) against vision on
+    each frame in its own tick: with the fix latency (0.1 s) above the camera period (0.05 s) the filter gets
+    every fix at the same tick, so the outcome, the step log (detections included) and the telemetry's
+    LANDING_TARGETs are identical; a latency below the period is flown sequentially, and forcing the pipeline
+    there is refused."""
+    from sim.loop import Simulation, StopFlag
+    from sim.params import ParamError
+    from sim.telemetry import read_tlog
+
+    sc = load_scenario(ROOT / "scenarios" / "vision" / "occluded_dim.toml",
+                       overrides=("initial.distance_m=250", "initial.altitude_m=26.3", "sim.max_time_s=8"))
+    runs = {}
+    for name, pipelined in (("pipelined", None), ("sequential", False)):
+        sim = Simulation(sc, out_dir=tmp_path / name, pipeline_vision=pipelined)
+        assert sim.pipelined is (pipelined is None)
+        (tmp_path / name).mkdir(exist_ok=True)
+        summary = sim.run(stop=StopFlag()).summary
+        summary.pop("wall_time_s")
+        targets = [(r.msg.time_usec, r.msg.target_num, round(r.msg.angle_x, 6))
+                   for r in read_tlog(tmp_path / name / "telemetry.tlog") if r.msg.get_type() == "LANDING_TARGET"]
+        runs[name] = (summary, targets)
+    (a, targets_a), (b, targets_b) = runs["pipelined"], runs["sequential"]
+    assert a["navigation"]["fixes"] > 50
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert _step_log_bytes(tmp_path / "pipelined") == _step_log_bytes(tmp_path / "sequential")
+    assert len(targets_a) > 100 and targets_a == targets_b
+    quick = load_scenario(ROOT / "scenarios" / "vision" / "nominal.toml", overrides=("sensors.vision.latency_s=0.02",))
+    assert not Simulation(quick, out_dir=tmp_path / "quick").pipelined
+    with pytest.raises(ParamError, match="latency"):
+        Simulation(quick, out_dir=tmp_path / "forced", pipeline_vision=True)
+
+
 def test_stage_timer_only_when_asked(tmp_path):
     """The benchmarks' per-stage wall times: recorded with time_stages=True (and covering the run), nothing
     otherwise; the flight is the same either way."""

@@ -301,7 +301,10 @@ def test_vision_run_sends_landing_target_for_every_frame_with_markers(tmp_path):
     framed = steps[steps["detections"] > 0]
     assert len(framed) > 50
     assert len(targets) == int(framed["detections"].sum())
-    assert {round(r.t_s, 3) for r in targets} == {round(t, 3) for t in framed["t_s"]}
+    # time_usec is the frame's capture time; the record's own time is when vision had processed it (a camera
+    # period later where the loop runs vision one frame behind: sim/loop.py)
+    assert {round(r.msg.time_usec * 1e-6, 3) for r in targets} == {round(t, 3) for t in framed["t_s"]}
+    assert all(0.0 <= r.t_s - r.msg.time_usec * 1e-6 <= 0.05 + 1e-6 for r in targets)
     assert all(r.msg.frame == 12 for r in targets)          # MAV_FRAME_BODY_FRD
     assert all(r.msg.distance > 0.0 for r in targets), sorted(r.msg.distance for r in targets)[:3]
     assert summary["navigation"]["frames_with_detections"] == len(framed)

@@ -83,6 +83,7 @@ def _read_color_only(self, scene, flags):
     return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB), None
 
 
+DEFERRED = "deferred read-back"   # _flat_forward_pass's colour when CameraRenderer.begin left the read to finish
 FULL_FRAME = "full frame"    # _msaa_box: 4 samples everywhere (None: nowhere; else a pixel box x0, y0, x1, y1)
 MSAA_BOX_MARGIN_PX = 2       # around the markers' projected outlines (a pixel they touch is in the box with 1 to spare)
 MSAA_BOX_MAX_FRACTION = 0.5  # a larger box costs more than the whole frame at 4 samples: render that instead
@@ -293,6 +294,8 @@ def _flat_forward_pass(self, scene, flags, seg_node_map=None):
             finally:
                 glDisable(GL_SCISSOR_TEST)
     glFlush()
+    if getattr(self, "_defer_read", False):
+        return DEFERRED, None        # CameraRenderer.finish reads it back, once the caller has done other work
     return self._read_main_framebuffer(scene, flags)
 
 
@@ -517,7 +520,9 @@ class CameraRenderer:
             self._marker_outlines = _marker_outlines(self.geometry)
 
     def rebind(self, rng: np.random.Generator) -> None:
-        """Start a new run on this renderer: the imaging conditions draw from ``rng`` from now on."""
+        """Start a new run on this renderer: the imaging conditions draw from ``rng`` from now on (a frame begun
+        and never finished by the last run is dropped)."""
+        self._pending = None
         self.pipeline = ImagingPipeline(imaging=self.imaging, camera=self.camera,
                                         sun_dir_runway=self.geometry.sun_dir_runway, rng=rng)
 
@@ -546,16 +551,35 @@ class CameraRenderer:
 
     def render_view(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray) -> np.ndarray:
         """The rendered (H, W, 3) uint8 RGB image of a camera pose, without imaging conditions."""
+        return self._draw(R_cam_to_runway=R_cam_to_runway, p_cam_runway_m=p_cam_runway_m, defer=False)
+
+    def _draw(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray, defer: bool):
+        """Draw a camera pose: the image, or DEFERRED when ``defer`` and our own pass drew it (the read-back
+        then waits for :meth:`_read_back`)."""
         if self._renderer is None:
             raise RenderError("this CameraRenderer has been closed; create a new one to render")
         self._scene.set_pose(self._cam_node, gl_pose_from_cv(np.asarray(R_cam_to_runway), np.asarray(p_cam_runway_m)))
         sky_pose = np.eye(4)
         sky_pose[:3, 3] = p_cam_runway_m
         self._scene.set_pose(self._sky_node, sky_pose)
+        inner = self._renderer._renderer
         if self.msaa_region == "markers":
-            self._renderer._renderer._msaa_box = self.marker_box_px(R_cam_to_runway=R_cam_to_runway,
-                                                                    p_cam_runway_m=p_cam_runway_m)
-        color, _depth = self._renderer.render(self._scene, flags=self._flags)
+            inner._msaa_box = self.marker_box_px(R_cam_to_runway=R_cam_to_runway, p_cam_runway_m=p_cam_runway_m)
+        inner._defer_read = defer and self.flat_forward_pass and self.color_only_readback
+        try:
+            color, _depth = self._renderer.render(self._scene, flags=self._flags)
+        finally:
+            inner._defer_read = False
+        return color
+
+    def _read_back(self) -> np.ndarray:
+        """The image of the last deferred draw (waits for the rasteriser to finish it)."""
+        platform = self._renderer._platform
+        platform.make_current()
+        try:
+            color, _depth = self._renderer._renderer._read_main_framebuffer(self._scene, self._flags)
+        finally:
+            platform.make_uncurrent()
         return color
 
     def marker_box_px(self, *, R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray):
@@ -595,11 +619,32 @@ class CameraRenderer:
 
         ``conditions`` overrides the scenario's conditions and schedule (e.g. ``()`` for a clean render).
         """
+        self.begin(state, conditions=conditions)
+        return self.finish()
+
+    def begin(self, state: AircraftState, *, conditions: tuple[str, ...] | None = None) -> None:
+        """Start the frame of ``state``: submit its draws and return; :meth:`finish` completes it.
+
+        Mesa's software rasteriser works on its own threads once the draws are flushed, so the caller's work
+        between the two (vision on the previous frame, in the loop) overlaps the rasterisation: on 2 cores
+        about 4 ms of a 640x480 frame.  The frame is the same as :meth:`render`'s.
+        """
+        if self._pending is not None:
+            raise RenderError("CameraRenderer.begin: the previous frame was not finished; call finish() first")
         R_cam, p_cam = self.camera.pose_in_runway(R_body_to_runway=np.asarray(state.R_body_to_runway),
                                                   p_body_runway_m=np.asarray(state.p_runway_m))
-        image = self.render_view(R_cam_to_runway=R_cam, p_cam_runway_m=p_cam)
         if conditions is None:
             conditions = self.pipeline.conditions_at(p_cam_runway_m=p_cam, t_s=state.t_s)
+        image = self._draw(R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, defer=True)
+        self._pending = (state, R_cam, p_cam, conditions, image)
+
+    def finish(self) -> CameraFrame:
+        """The frame started by :meth:`begin`: read back, under its imaging conditions."""
+        if self._pending is None:
+            raise RenderError("CameraRenderer.finish: no frame was begun; call begin(state) first")
+        (state, R_cam, p_cam, conditions, image), self._pending = self._pending, None
+        if image is DEFERRED:
+            image = self._read_back()
         image = self.pipeline.apply(image, conditions=conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam,
                                     state=state)
         image.flags.writeable = False
@@ -608,6 +653,7 @@ class CameraRenderer:
 
     def close(self) -> None:
         """Free this renderer's OpenGL resources and context."""
+        self._pending = None
         if self._renderer is not None:
             _delete_offscreen(self._renderer)
             self._renderer = None
