@@ -283,20 +283,32 @@ def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, 
     so ratio and direction need only the camera and attitude; the last value
     times ``disc radius / height`` gives the semi-major axis.
     """
-    K = camera.K
-    ray_cam = np.array([(u_px - K[0, 2]) / K[0, 0], (v_px - K[1, 2]) / K[1, 1], 1.0])
-    d = R_cam_to_runway @ ray_cam
-    if d[2] <= 1e-6:
+    # Scalar arithmetic throughout: called for every candidate blob (thousands a run), where numpy's per-call
+    # overhead on 3-vectors and a 2x2 SVD cost ten times the arithmetic.
+    (fx, _, cx), (_, fy, cy), _ = camera.K.tolist()
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_cam_to_runway.tolist()
+    x, y = (u_px - cx) / fx, (v_px - cy) / fy                   # the ray in camera axes, (x, y, 1)
+    dz = r20 * x + r21 * y + r22                                # its runway z (down)
+    if dz <= 1e-6:
         return None
-    q = ray_cam / d[2]                  # camera coordinates of the ground point seen from height 1 m
-    Rt = R_cam_to_runway.T
-    J = np.empty((2, 2))
-    for k in range(2):                  # d(u, v) / d(ground x, ground y)
-        dq = Rt[:, k]
-        J[0, k] = K[0, 0] * (dq[0] * q[2] - q[0] * dq[2]) / q[2] ** 2
-        J[1, k] = K[1, 1] * (dq[1] * q[2] - q[1] * dq[2]) / q[2] ** 2
-    U, s, _ = np.linalg.svd(J)
-    return float(s[1] / s[0]), float(math.atan2(U[1, 0], U[0, 0])), float(s[0])
+    # camera coordinates of the ground point seen from height 1 m: q = (x, y, 1) / dz; a ground step along
+    # runway axis k moves it by row k of R_cam_to_runway (the columns of its transpose)
+    q0, q1, q2 = x / dz, y / dz, 1.0 / dz
+    inv = 1.0 / (q2 * q2)
+    # J = d(u, v) / d(ground x, ground y)
+    j00 = fx * (r00 * q2 - q0 * r02) * inv
+    j01 = fx * (r10 * q2 - q0 * r12) * inv
+    j10 = fy * (r01 * q2 - q1 * r02) * inv
+    j11 = fy * (r11 * q2 - q1 * r12) * inv
+    # singular values and the major axis of J from J J^T = [[a, c], [c, b]]: its eigenvalues s^2 and the
+    # direction of the larger one's eigenvector (the image axis the disc's diameter stretches along most)
+    a = j00 * j00 + j01 * j01
+    b = j10 * j10 + j11 * j11
+    c = j00 * j10 + j01 * j11
+    mean, half = 0.5 * (a + b), math.hypot(0.5 * (a - b), c)
+    s_major = math.sqrt(mean + half)
+    s_minor = math.sqrt(max(mean - half, 0.0))
+    return s_minor / s_major, 0.5 * math.atan2(2.0 * c, a - b), s_major
 
 
 @dataclass(frozen=True)
