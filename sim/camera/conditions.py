@@ -122,7 +122,9 @@ def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.n
     flat = np.ascontiguousarray(lin).reshape(lin.shape[0], -1)
     dst = None if scratch is None else scratch.reshape(flat.shape)
     levels = cv2.multiply(flat, float(LINEAR_LEVELS), dst=dst, dtype=cv2.CV_16U)   # rounds; saturates at 0, 65535
-    return np.take(srgb_encode_lut16(), levels).reshape(lin.shape)
+    # mode='clip': the levels are in range already (saturated above), and numpy's bounds-checked 'raise' mode
+    # costs a third more
+    return np.take(srgb_encode_lut16(), levels, mode="clip").reshape(lin.shape)
 
 
 @dataclass(frozen=True)
@@ -499,15 +501,17 @@ class ImagingPipeline:
         levels = np.zeros(b - a, dtype=np.float32)           # how many levels each row of the band gets
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
-        s0 = (0.5 * np.exp2(-levels) - 0.5)[:, None, None]
+        s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
         # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
         rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
         xy, warped = self._buffer("map", channels=2)[:b - a], self._buffer("warped", channels=4)
         acc = self._buffer("acc", channels=4)[:b - a]        # row j is image row a + j
         d_band = sweep[a:b]
         m_band = cv2.add(mid[a:b], grid[a:b], dst=mid[a:b])  # M(x), where the pixel looks at mid-exposure
-        np.multiply(d_band, s0, out=xy)
-        cv2.add(xy, m_band, dst=xy)
+        # xy = M + s0 D, over each run of rows with one s0 (the bands' edges bound a few runs)
+        edges = np.flatnonzero(np.diff(s0)) + 1
+        for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]):
+            cv2.scaleAdd(d_band[r0:r1], float(s0[r0]), m_band[r0:r1], dst=xy[r0:r1])
         cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=acc, borderMode=cv2.BORDER_REPLICATE)
         cv2.scaleAdd(d_band, 0.5, xy, dst=xy)
         cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=warped[:b - a], borderMode=cv2.BORDER_REPLICATE)
