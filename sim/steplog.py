@@ -46,6 +46,8 @@ class StepLog:
         self._part = 0
         self.rows_written = 0
         self.failed: OSError | None = None
+        # pyarrow imports pandas on its first array (0.2-0.3 s): at set-up, not as a stall at the run's first part
+        pa.array([], type=pa.string())
 
     def append(self, row: dict) -> None:
         if self.failed is not None:
