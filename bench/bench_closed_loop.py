@@ -6,6 +6,10 @@ Runs scenarios/vision/nominal.toml with the camera at 20 Hz at 640x480 and at 12
 imaging conditions, detection, pose, filter, guidance and logging all included) and prints, per
 resolution, the speed against real time and the wall milliseconds per camera frame spent in each
 stage.  Targets (issue 5): at least 5x real time at 640x480, 2x at 1280x960.
+
+Vision runs one camera frame behind, while Mesa's threads rasterise the next frame (``Simulation.pipelined``,
+sim/loop.py): ``camera`` is then the submission and the read-back (the wait for the rasteriser
+included), ``vision`` the previous frame's detection and fix.
 """
 from __future__ import annotations
 
