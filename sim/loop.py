@@ -309,7 +309,7 @@ class Simulation:
                 self._log(None, seen=last, camera_tick=True)
         finally:
             own_camera = self.camera if self._own_camera else None
-            _close_all(self.log.close, self.telemetry.close,
+            _close_all(self._write_held, self.log.close, self.telemetry.close,
                        *(c.close for c in (self.video, own_camera) if c is not None))
         if guidance.phase is Phase.STOPPED:
             self.monitor.record_stop(state)
@@ -394,11 +394,15 @@ class Simulation:
             self.log.append(row)
             return
         if camera_tick:       # the held rows' frame is handled: write them; this tick's frame waits for the next
-            for held in self._held:
-                self.log.append(held)
-            self._held.clear()
+            self._write_held()
         if row is not None:
             self._held.append(row)
+
+    def _write_held(self) -> None:
+        """Write the rows still held (a run cut short by an error; the held frame's detections stay -1)."""
+        for held in self._held:
+            self.log.append(held)
+        self._held.clear()
 
     def _count(self, seen) -> None:
         """Score a frame handled this tick (vision's, or on truth navigation the rendered one)."""

@@ -4,6 +4,7 @@ Asserted on the values: where the wheels touched, how fast the aircraft sank,
 where it stopped.
 """
 import json
+import math
 from pathlib import Path
 
 import pandas as pd
@@ -122,6 +123,30 @@ def test_vision_one_frame_behind_flies_the_same_run(tmp_path):
     assert not Simulation(quick, out_dir=tmp_path / "quick").pipelined
     with pytest.raises(ParamError, match="latency"):
         Simulation(quick, out_dir=tmp_path / "forced", pipeline_vision=True)
+
+
+def test_a_pipelined_run_cut_short_by_an_error_still_logs_its_rows(tmp_path):
+    """Rows held for the next frame's vision are written when the run fails: every tick before the failing one."""
+    from sim.loop import Simulation, StopFlag
+
+    sc = load_scenario(ROOT / "scenarios" / "vision" / "nominal.toml", overrides=("camera.width=320",
+                                                                                 "camera.height=240"))
+    sim = Simulation(sc, out_dir=tmp_path / "cut")
+    assert sim.pipelined
+    update = sim.guidance.update
+
+    def failing(nav):
+        if nav.t_s >= 1.03:     # between camera ticks (1.0, 1.05): rows from 1.0 on are held
+            raise RuntimeError("guidance failed")
+        return update(nav)
+    sim.guidance.update = failing
+    with pytest.raises(RuntimeError, match="guidance failed"):
+        sim.run(stop=StopFlag())
+    log = pd.read_parquet(tmp_path / "cut" / "steps")
+    dt = 1.0 / sc.sim.control_rate_hz
+    failed_tick = math.ceil(1.03 / dt - 1e-9)            # the first control tick at or after 1.03 s
+    assert len(log) == failed_tick and log.t_s.iloc[-1] == pytest.approx((failed_tick - 1) * dt)
+    assert (log.detections >= -1).all() and log.t_s.is_monotonic_increasing
 
 
 def test_stage_timer_only_when_asked(tmp_path):
