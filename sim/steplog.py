@@ -36,6 +36,9 @@ class StepLog:
     file, each column typed from its first row's value."""
 
     def __init__(self, directory: Path, *, part_rows: int = 600):
+        # pyarrow imports pandas on its first array (0.2-0.3 s): at set-up, not as a stall at the run's first
+        # part (and before the log's folder exists, which tells a watcher that the run is about to start)
+        pa.array([], type=pa.string())
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=False)
         self.part_rows = part_rows
@@ -46,8 +49,6 @@ class StepLog:
         self._part = 0
         self.rows_written = 0
         self.failed: OSError | None = None
-        # pyarrow imports pandas on its first array (0.2-0.3 s): at set-up, not as a stall at the run's first part
-        pa.array([], type=pa.string())
 
     def append(self, row: dict) -> None:
         if self.failed is not None:

@@ -82,7 +82,7 @@ def test_ground_ray_fix_covariance_carries_the_heading_uncertainty():
         from sim.frames import R_body_to_level
         f = estimate_pose(dets, cam, layout, attitude=R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1],
                                                                          yaw_rad=euler[2]))
-        return block._with_attitude_uncertainty(fix=f, detections=dets, euler_rad=euler)
+        return block._with_attitude_uncertainty(f)
 
     plain, with_yaw = fix_with(0.0), fix_with(math.radians(1.0))
     assert plain.method == "ground_rays"

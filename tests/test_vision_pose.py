@@ -134,3 +134,33 @@ def _jacobian_numeric(K, R0, p0, P, *, with_rotation: bool) -> np.ndarray:
             return _project(K=K, R_cam_to_runway=R0, p_cam_runway_m=p0 + x, P_runway_m=P).ravel()
         J[:, k] = (f(dp) - f(-dp)) / (2 * dp[k])
     return J
+
+
+@pytest.mark.parametrize("range_m", [60.0, 200.0])
+@pytest.mark.parametrize("idx", [[0, 1], [1, 2, 3]])
+@pytest.mark.parametrize("noisy", [False, True])
+def test_ground_ray_attitude_jacobian_matches_differencing_the_fix(range_m, idx, noisy):
+    """The fix's d p_body / d (roll, pitch, yaw) from the implicit function theorem against central differences of
+    whole fixes recomputed at perturbed attitudes: to 1e-4 with exact pixels, to 5 % of the largest entry with the
+    pixel noise (the first-order formula drops the residual's curvature: 3 % at 200 m with 3 markers, 0.2 m of
+    fix for a 1 deg bias, against metres of along-track noise there), and large where it must be."""
+    cam, layout, p_body, R = setup(range_m=range_m)
+    rng = np.random.default_rng(7) if noisy else None
+    dets = detections(cam, layout, p_body, R, idx=idx, rng=rng)
+    euler = np.array([math.atan2(R[2, 1], R[2, 2]), -math.asin(R[2, 0]), math.atan2(R[1, 0], R[0, 0])])
+    assert np.allclose(euler_R(*euler), R, atol=1e-12)
+    fix = estimate_pose(dets, cam, layout, attitude=R)
+    assert fix.method == "ground_rays"
+    J = np.asarray(fix.J_p_attitude_m_per_rad)
+    h = 1e-5
+    J_fd = np.empty((3, 3))
+    for k in range(3):
+        up, dn = euler.copy(), euler.copy()
+        up[k] += h
+        dn[k] -= h
+        f_up = estimate_pose(dets, cam, layout, attitude=euler_R(*up))
+        f_dn = estimate_pose(dets, cam, layout, attitude=euler_R(*dn))
+        J_fd[:, k] = (np.asarray(f_up.p_body_runway_m) - np.asarray(f_dn.p_body_runway_m)) / (2 * h)
+    scale = np.abs(J_fd).max()
+    assert scale > 0.5 * range_m                       # a radian of attitude moves the fix by about the range
+    assert np.abs(J - J_fd).max() <= (5e-2 if noisy else 1e-4) * scale, (J, J_fd)

@@ -31,7 +31,6 @@ class VisionBlockParams:
 
     hint_max_sigma_m: float = 3.0    # largest horizontal 1-sigma of the estimate for which markers are predicted, m
     hint_margin_px: float = 12.0     # search window margin around a predicted marker, px
-    attitude_step_rad: float = 1e-3  # central-difference step of the fix's attitude Jacobian, rad
 
 
 @dataclass(frozen=True)
@@ -51,29 +50,18 @@ class VisionBlock:
         self.camera, self.layout, self.params = camera, layout, params
         self.attitude_var_rad2 = np.asarray(attitude_noise_sigma_rad, dtype=float) ** 2
 
-    def _with_attitude_uncertainty(self, *, fix: PoseFix, detections, euler_rad: np.ndarray) -> PoseFix | None:
-        """Ground-ray fixes hang on the attitude: J = d p / d (roll, pitch, yaw) goes with the fix
-        (``J_p_attitude_m_per_rad``) and the attitude's white noise into its covariance, J diag(sigma^2) J^T.
+    def _with_attitude_uncertainty(self, fix: PoseFix) -> PoseFix:
+        """Ground-ray fixes hang on the attitude: the attitude's white noise enters their covariance through the
+        fix's J = d p / d (roll, pitch, yaw) (``J_p_attitude_m_per_rad``, from :func:`vision.pose.estimate_pose`),
+        J diag(sigma^2) J^T.
 
         The attitude sensor's bias moves every fix by the same J b: a 1 deg heading bias at 300 m is 5 m
         across the runway in every frame.  Added to each fix's covariance it would be averaged away over many
         fixes as if independent; with J the filter holds it as one state (guidance/estimator.py).
         """
-        J = np.zeros((3, 3))
-        p0 = np.asarray(fix.p_body_runway_m)
-        for k in range(3):   # one-sided differences: the fix is smooth in the attitude at this step size
-            for h in (self.params.attitude_step_rad, -self.params.attitude_step_rad):
-                e = euler_rad.copy()
-                e[k] += h
-                f = estimate_pose(detections, self.camera, self.layout,
-                                  attitude=R_body_to_level(roll_rad=e[0], pitch_rad=e[1], yaw_rad=e[2]))
-                if f is not None and f.method == fix.method:
-                    J[:, k] = (np.asarray(f.p_body_runway_m) - p0) / h
-                    break
-            else:
-                return None   # the fix does not survive a 1 mrad attitude change either way: too fragile to use
+        J = np.asarray(fix.J_p_attitude_m_per_rad)
         cov = np.asarray(fix.cov_runway_m2) + J @ np.diag(self.attitude_var_rad2) @ J.T
-        return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)), J_p_attitude_m_per_rad=frozen_array(J, (3, 3)))
+        return replace(fix, cov_runway_m2=frozen_array(cov, (3, 3)))
 
     def _hint(self, *, nav: NavEstimate, R_body_to_runway: np.ndarray) -> DetectionHint | None | bool:
         """Where the estimate puts the markers: a DetectionHint with their predicted windows; False when the
@@ -123,5 +111,5 @@ class VisionBlock:
             hint = None                                                                   # the whole frame
         fix = estimate_pose(detections, self.camera, self.layout, attitude=R_body_to_runway)
         if fix is not None and fix.method == "ground_rays":
-            fix = self._with_attitude_uncertainty(fix=fix, detections=detections, euler_rad=euler_rad)
+            fix = self._with_attitude_uncertainty(fix)
         return VisionResult(t_s=frame.t_s, detections=tuple(detections), fix=fix, used_hint=hint is not None)
