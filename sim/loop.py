@@ -32,6 +32,7 @@ from guidance.navigation import TruthNavigation
 from sim.clock import Clock
 from sim.faults import FaultInjector
 from sim.frames import R_body_to_level
+from sim.messages import CameraFrame, NavEstimate
 from sim.navstats import NavigationStats
 from sim.outcome import LandingMonitor, Outcome, OutcomeLimits, classify
 from sim.params import ParamError
@@ -52,10 +53,11 @@ class OutputError(RuntimeError):
 class _Captured:
     """A camera frame with what vision processes it with, as they were at its capture tick."""
 
-    frame: object                               # CameraFrame, None where a camera fault dropped it
-    euler_rad: tuple[float, float, float]       # measured roll, pitch, yaw against the runway at capture, rad
-    nav_before: object                          # NavEstimate before the capture tick's update (the hint), or None
-    nav_after: object = None                    # NavEstimate after it (drawn on the video frame)
+    frame: CameraFrame | None                   # None where a camera fault dropped it
+    euler_rad: tuple[float, float, float] | None  # measured roll, pitch, yaw against the runway at capture, rad
+                                                # (None on truth navigation: no sensors)
+    nav_before: NavEstimate | None = None       # the estimate before the capture tick's update (vision's hint)
+    nav_after: NavEstimate | None = None        # the estimate after it (drawn on the video frame)
 
 
 @dataclass(frozen=True)
@@ -276,7 +278,7 @@ class Simulation:
                 if self.vision_nav:
                     nav, seen = self._vision_navigation(state=state, camera_tick=camera_tick, tick=tick, lap=lap)
                 else:
-                    seen = (self._finish_frame(state), None) if camera_tick else None
+                    seen = (_Captured(frame=self._finish_frame(state), euler_rad=None), None) if camera_tick else None
                     nav = nav_block.update(state)
                     lap("navigation")
                 self._nav = nav
@@ -372,14 +374,6 @@ class Simulation:
         result = self.vision.process(frame, euler_rad=captured.euler_rad, nav=captured.nav_before)
         return captured, result
 
-    @staticmethod
-    def _parts(seen):
-        """(frame, measured euler or None, estimate drawn on it, VisionResult or None) of a handled frame."""
-        captured, result = seen
-        if isinstance(captured, _Captured):
-            return captured.frame, captured.euler_rad, captured.nav_after, result
-        return captured, None, None, result
-
     def _log(self, row: dict | None, *, seen, camera_tick: bool) -> None:
         """Append this tick's step-log row (None: only write what is held), with the detections of its frame.
 
@@ -406,23 +400,22 @@ class Simulation:
 
     def _count(self, seen) -> None:
         """Score a frame handled this tick (vision's, or on truth navigation the rendered one)."""
-        if seen is not None and self._parts(seen)[0] is not None:
+        if seen is not None and seen[0].frame is not None:
             self.nav_stats.on_frame(vision=seen[1])
 
     def _show(self, seen) -> None:
         """Send a handled frame's detections and film it with its overlay."""
-        if seen is None:
+        if seen is None or seen[0].frame is None:
             return
-        frame, euler, nav, result = self._parts(seen)
-        if frame is None:
-            return
+        (captured, result), frame = seen, seen[0].frame
         if result is not None:
+            euler = captured.euler_rad
             self._vision_result = result
             self.telemetry.on_detections(t_s=frame.t_s, detections=result.detections,
                                          R_body_to_runway=R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1],
                                                                           yaw_rad=euler[2]))
         if self.video is not None:
-            self._overlay_nav = self._nav if nav is None else nav
+            self._overlay_nav = self._nav if captured.nav_after is None else captured.nav_after
             self.video.write(frame)
 
     def _draw_overlay(self, image_bgr, frame) -> None:
