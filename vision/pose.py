@@ -165,7 +165,7 @@ def _ground_rays(camera: PinholeCamera, *, R_c2w, P, uv, w):
     return p, _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p, P_runway_m=P) - uv
 
 
-def _ground_ray_attitude_jacobian(*, K, R_body_to_runway, R_c2w, p_cam, P, w, p_cam_body_m) -> np.ndarray:
+def _ground_ray_attitude_jacobian(*, A_rot, A_p, info, w, R_body_to_runway, p_cam_body_m) -> np.ndarray:
     """d p_body / d (roll, pitch, yaw) of a ground-ray fix, m/rad (3x3).
 
     At the weighted least-squares solution p the normal equations A_p^T W r(p, a) = 0 hold for every attitude
@@ -174,20 +174,18 @@ def _ground_ray_attitude_jacobian(*, K, R_body_to_runway, R_c2w, p_cam, P, w, p_
         dp_cam / da = -(A_p^T W A_p)^-1 A_p^T W A_th E,    p_body = p_cam - R(a) l,
         dp_body / da = dp_cam / da + [R(a) l]x E
 
-    with A_p, A_th the pixel Jacobians of :func:`_jacobian` (camera position; runway-frame rotation
-    perturbation), l the camera's lever arm in the body and E the map from (roll, pitch, yaw) increments of
+    with A_p, A_th (``A_rot``) the pixel Jacobians of :func:`_jacobian` at the solution (camera position;
+    runway-frame rotation perturbation), ``info`` = A_p^T W A_p (the fix's information, already formed for
+    its covariance), l the camera's lever arm in the body and E the map from (roll, pitch, yaw) increments of
     R = Rz(yaw) Ry(pitch) Rx(roll) to that perturbation: its columns are the roll axis R e_x, the pitch axis
     Rz(yaw) e_y = R Rx(roll)^T e_y and the yaw axis e_z.  One linear solve, where differencing the fix took
     three to six more fixes.
     """
-    J = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=True)
-    A_th, A_p = J[:, :3], J[:, 3:]
     R = np.asarray(R_body_to_runway, dtype=np.float64)
     roll_rad = math.atan2(R[2, 1], R[2, 2])
     E = np.column_stack([R[:, 0], R @ np.array([0.0, math.cos(roll_rad), -math.sin(roll_rad)]),
                          np.array([0.0, 0.0, 1.0])])
-    WA_p = w[:, None] * A_p
-    dp_cam = -np.linalg.solve(A_p.T @ WA_p, WA_p.T @ (A_th @ E))
+    dp_cam = -np.linalg.solve(info, (w[:, None] * A_p).T @ (A_rot @ E))
     return dp_cam + _skew(R @ np.asarray(p_cam_body_m, dtype=np.float64)) @ E
 
 
@@ -235,7 +233,10 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
         return None
     _, R_c2w, p_cam, P, method = best
     with_rot = method == "pnp"
-    J = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=with_rot)
+    # with the rotation columns either way: PnP estimates the rotation, a ground-ray fix's lever arm on the
+    # attitude needs them (below); its own unknowns are the position columns
+    J_full = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=True)
+    J = J_full if with_rot else np.ascontiguousarray(J_full[:, 3:])
     info = J.T @ (w[:, None] * J)
     if np.linalg.cond(info) > params.max_condition:
         return None
@@ -250,7 +251,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     else:
         cov_body = cov
     J_att = np.zeros((3, 3)) if with_rot else _ground_ray_attitude_jacobian(
-        K=K, R_body_to_runway=R_b2r, R_c2w=R_c2w, p_cam=p_cam, P=P, w=w, p_cam_body_m=camera.p_cam_body_m)
+        A_rot=J_full[:, :3], A_p=J, info=info, w=w, R_body_to_runway=R_b2r, p_cam_body_m=camera.p_cam_body_m)
     t_vals = [d.t_s for d in dets if not math.isnan(d.t_s)]
     t_s = t_vals[0] if t_vals else float("nan")
     return PoseFix(t_s=t_s, p_body_runway_m=frozen_array(p_body, (3,)), p_cam_runway_m=frozen_array(p_cam, (3,)),

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import ctypes
 import types
+from typing import NamedTuple
 
 import numpy as np
 
@@ -89,6 +90,16 @@ MSAA_BOX_MARGIN_PX = 2       # around the markers' projected outlines (a pixel t
 MSAA_BOX_MAX_FRACTION = 0.5  # a larger box costs more than the whole frame at 4 samples: render that instead
 
 GL_PACK_INVERT_MESA = 0x8758   # GL_MESA_pack_invert: glReadPixels returns the rows top to bottom
+
+
+class _BegunFrame(NamedTuple):
+    """A frame between :meth:`CameraRenderer.begin` and :meth:`CameraRenderer.finish`."""
+
+    state: AircraftState
+    R_cam_to_runway: np.ndarray
+    p_cam_runway_m: np.ndarray
+    conditions: tuple[str, ...]
+    image: object               # the (H, W, 3) uint8 image, or DEFERRED until the read-back
 
 
 def _pack_invert(renderer, on: bool) -> bool:
@@ -636,16 +647,17 @@ class CameraRenderer:
         if conditions is None:
             conditions = self.pipeline.conditions_at(p_cam_runway_m=p_cam, t_s=state.t_s)
         image = self._draw(R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, defer=True)
-        self._pending = (state, R_cam, p_cam, conditions, image)
+        self._pending = _BegunFrame(state=state, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, conditions=conditions,
+                                    image=image)
 
     def finish(self) -> CameraFrame:
         """The frame started by :meth:`begin`: read back, under its imaging conditions."""
         if self._pending is None:
             raise RenderError("CameraRenderer.finish: no frame was begun; call begin(state) first")
-        (state, R_cam, p_cam, conditions, image), self._pending = self._pending, None
-        if image is DEFERRED:
-            image = self._read_back()
-        image = self.pipeline.apply(image, conditions=conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam,
+        begun, self._pending = self._pending, None
+        state, R_cam, p_cam = begun.state, begun.R_cam_to_runway, begun.p_cam_runway_m
+        image = self._read_back() if begun.image is DEFERRED else begun.image
+        image = self.pipeline.apply(image, conditions=begun.conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam,
                                     state=state)
         image.flags.writeable = False
         return CameraFrame(tick=state.tick, t_s=state.t_s, image_rgb=image, p_cam_runway_m=frozen_array(p_cam, (3,)),
