@@ -133,7 +133,17 @@ class BlobParams:
     min_sat_contrast: float = 20.0  # mean chroma (0-255) inside minus mean chroma of the ring, at least ...
     contrast_noise_k: float = 4.0   # ... and at least this many times the chroma feature's own noise (robust, see
                                     # chroma_noise_dn): a blob cut out of pure noise by the chroma threshold has a
-                                    # ring contrast of 2-3 noise sigmas (measured on the generator's noise images)
+                                    # ring contrast of 2-3 noise sigmas (measured on the generator's noise images);
+                                    # the noise is measured over the frame, where the feature's divisor (the local
+                                    # brightness) is typical (its median), and scaled by median / the ring's mean
+                                    # divisor where the ring is darker: the feature divides the same sensor noise
+                                    # by less there (blue specks in dark shadows were 93 of the paper set's 147
+                                    # false positives, fifth-session bench)
+    min_raw_contrast_dn: float = 10.0  # ... and in the chroma's own 8-bit levels (the contrast times the ring's
+                                    # divisor / ref_level) at least this: in dark pixels the normalisation
+                                    # amplifies the quantisation and JPEG chroma errors of a few levels (the
+                                    # low-exposure false positives: 3-11 levels; markers' raw chroma 22 and up
+                                    # at the 1st percentile, bar slivers of occluded markers)
     border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
                                     # so they are rejected (counted in MarkerDetector.last_rejected_border)
 
@@ -468,7 +478,15 @@ def ground_blocks(*, camera, R_cam_to_runway: np.ndarray, x0: int, y0: int, w: i
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
                    blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
                    ground: np.ndarray | None = None) -> np.ndarray:
-    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value.
+    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value (:func:`features_and_divisor`)."""
+    return features_and_divisor(img, params, blur_px=blur_px, frame_black_dn=frame_black_dn, ground=ground)[0]
+
+
+def features_and_divisor(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
+                         blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
+                         ground: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value; and the (H, W) uint8 divisor
+    of the chroma (the local brightness, or where a veil lifts the black level, the headroom blend).
 
     Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
     (glare, haze) where saturation ``(max - min) / max`` drops; dividing it by
@@ -510,7 +528,7 @@ def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
         open_ = w > 0.0
         bg[open_] = np.rint(bg[open_] * (1.0 - w[open_]) + norm[open_] * w[open_]).astype(np.uint8)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
-    return cv2.merge([h, cn8, v])
+    return cv2.merge([h, cn8, v]), bg
 
 
 def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
@@ -646,12 +664,14 @@ class MarkerDetector:
         ground = None if camera is None or R_cam_to_runway is None else ground_blocks(
             camera=camera, R_cam_to_runway=R_cam_to_runway, x0=x0, y0=y0, w=img.shape[1], h=img.shape[0],
             params=self.params.features)
-        hsv = color_features(img, self.params.features, blur_px=blur_px, frame_black_dn=frame_black_dn,
-                             ground=ground)
+        hsv, divisor = features_and_divisor(img, self.params.features, blur_px=blur_px,
+                                            frame_black_dn=frame_black_dn, ground=ground)
         sat = np.ascontiguousarray(hsv[:, :, 1])
         h, w = img.shape[:2]
-        min_contrast = max(bp.min_sat_contrast, bp.contrast_noise_k * chroma_noise_dn(
-            sat, lag_px=blur_px[0] + 1, row_step=self.params.features.noise_row_step))
+        # the chroma feature's noise, measured where the divisor is typical; elsewhere it scales as 1 / divisor
+        chroma_noise = chroma_noise_dn(sat, lag_px=blur_px[0] + 1, row_step=self.params.features.noise_row_step)
+        step = self.params.features.noise_row_step
+        typical_divisor = max(float(np.median(divisor[::step, ::step])), 1.0)
         max_area = bp.max_area_frac * full_w * full_h
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
@@ -721,6 +741,11 @@ class MarkerDetector:
             s_in = cv2.mean(s_roi, mask=inner)[0]
             s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
             contrast = s_in - s_ring
+            # a darker surround divides the same sensor noise by less: the feature's noise there is larger
+            ring_divisor = max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any() else typical_divisor
+            min_contrast = max(bp.min_sat_contrast,
+                               bp.contrast_noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
+                               bp.min_raw_contrast_dn * self.params.features.ref_level / ring_divisor)
             if contrast < min_contrast:
                 reject("contrast")
                 return False
