@@ -362,6 +362,18 @@ class FeatureParams:
 U8_LEVELS = 256   # values of an 8-bit channel (and of the absolute difference of two)
 
 
+def median_dn(values: np.ndarray) -> float:
+    """``np.median`` of a uint8 array, exactly, read off its cumulative histogram (the mean of the two middle
+    values for an even count, as np.median takes it)."""
+    counts = np.cumsum(cv2.calcHist([np.ascontiguousarray(values)], [0], None, [U8_LEVELS],
+                                    [0, U8_LEVELS]).ravel().astype(np.int64))
+    n = int(counts[-1])
+    upper = int(np.searchsorted(counts, n // 2, side="right"))   # the (n // 2)-th smallest, from 0
+    if n % 2:
+        return float(upper)
+    return (int(np.searchsorted(counts, n // 2 - 1, side="right")) + upper) / 2.0
+
+
 def median_abs_difference_dn(values: np.ndarray, *, lag_px: int) -> float:
     """``np.median(|values[:, lag:] - values[:, :-lag]|)`` of a 2-D uint8 array, exactly, without sorting.
 
@@ -372,13 +384,7 @@ def median_abs_difference_dn(values: np.ndarray, *, lag_px: int) -> float:
     if values.dtype != np.uint8:
         raise ValueError(f"median_abs_difference_dn: expected a uint8 array, got {values.dtype}")
     v = np.ascontiguousarray(values)
-    diff = cv2.absdiff(v[:, lag_px:], v[:, :-lag_px])
-    counts = np.cumsum(cv2.calcHist([diff], [0], None, [U8_LEVELS], [0, U8_LEVELS]).ravel().astype(np.int64))
-    n = int(counts[-1])
-    upper = int(np.searchsorted(counts, n // 2, side="right"))   # the (n // 2)-th smallest, from 0
-    if n % 2:
-        return float(upper)
-    return (int(np.searchsorted(counts, n // 2 - 1, side="right")) + upper) / 2.0
+    return median_dn(cv2.absdiff(v[:, lag_px:], v[:, :-lag_px]))
 
 
 def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
@@ -478,15 +484,17 @@ def ground_blocks(*, camera, R_cam_to_runway: np.ndarray, x0: int, y0: int, w: i
 def color_features(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
                    blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
                    ground: np.ndarray | None = None) -> np.ndarray:
-    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value (:func:`features_and_divisor`)."""
-    return features_and_divisor(img, params, blur_px=blur_px, frame_black_dn=frame_black_dn, ground=ground)[0]
+    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value (:func:`feature_planes`)."""
+    hue, chroma, value, _ = feature_planes(img, params, blur_px=blur_px, frame_black_dn=frame_black_dn,
+                                           ground=ground)
+    return cv2.merge([hue, chroma, value])
 
 
-def features_and_divisor(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
-                         blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
-                         ground: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(H, C, V) uint8 image: hue (0-255), brightness-normalised chroma, value; and the (H, W) uint8 divisor
-    of the chroma (the local brightness, or where a veil lifts the black level, the headroom blend).
+def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
+                   blur_px: tuple[int, int] | None = None, frame_black_dn: float | None = None,
+                   ground: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Four (H, W) uint8 planes: hue (0-255), brightness-normalised chroma, value, and the divisor of the
+    chroma (the local brightness, or where a veil lifts the black level, the headroom blend).
 
     Chroma ``max - min`` (= S V / 255) is unchanged by an additive white veil
     (glare, haze) where saturation ``(max - min) / max`` drops; dividing it by
@@ -528,7 +536,7 @@ def features_and_divisor(img: np.ndarray, params: FeatureParams = FeatureParams(
         open_ = w > 0.0
         bg[open_] = np.rint(bg[open_] * (1.0 - w[open_]) + norm[open_] * w[open_]).astype(np.uint8)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
-    return cv2.merge([h, cn8, v]), bg
+    return h, cn8, v, bg
 
 
 def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
@@ -600,6 +608,21 @@ def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) 
     return cv2.compare(lo, 128, cv2.CMP_EQ)
 
 
+CROP_PAD_PX = 2   # a colour's crop reaches this far past its mask's bounding box: a mask pixel on the crop's
+                  # edge would keep its 3x3 seed core (erosion reads outside as set), one pixel off it does not
+
+
+def _crop_around(mask: np.ndarray, *, pad_px: int) -> tuple[slice, slice, tuple[int, int]] | None:
+    """The rows and columns of ``mask``'s set pixels' bounding box grown by ``pad_px`` (clipped to the mask),
+    and its top-left corner (x, y); None where no pixel is set."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
+        return None
+    x0, y0 = max(x - pad_px, 0), max(y - pad_px, 0)
+    x1, y1 = min(x + w + pad_px, mask.shape[1]), min(y + h + pad_px, mask.shape[0])
+    return slice(y0, y1), slice(x0, x1), (x0, y0)
+
+
 def _angle_diff_rad(a: float, b: float) -> float:
     """Difference of two axis directions (mod pi), 0..pi/2."""
     d = (a - b) % math.pi
@@ -664,14 +687,13 @@ class MarkerDetector:
         ground = None if camera is None or R_cam_to_runway is None else ground_blocks(
             camera=camera, R_cam_to_runway=R_cam_to_runway, x0=x0, y0=y0, w=img.shape[1], h=img.shape[0],
             params=self.params.features)
-        hsv, divisor = features_and_divisor(img, self.params.features, blur_px=blur_px,
-                                            frame_black_dn=frame_black_dn, ground=ground)
-        sat = np.ascontiguousarray(hsv[:, :, 1])
+        hue, sat, val, divisor = feature_planes(img, self.params.features, blur_px=blur_px,
+                                                frame_black_dn=frame_black_dn, ground=ground)
         h, w = img.shape[:2]
         # the chroma feature's noise, measured where the divisor is typical; elsewhere it scales as 1 / divisor
-        chroma_noise = chroma_noise_dn(sat, lag_px=blur_px[0] + 1, row_step=self.params.features.noise_row_step)
         step = self.params.features.noise_row_step
-        typical_divisor = max(float(np.median(divisor[::step, ::step])), 1.0)
+        chroma_noise = chroma_noise_dn(sat, lag_px=blur_px[0] + 1, row_step=step)
+        typical_divisor = max(median_dn(divisor[::step, ::step]), 1.0)
         max_area = bp.max_area_frac * full_w * full_h
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
@@ -681,9 +703,10 @@ class MarkerDetector:
 
         hp = self.params.hysteresis
 
-        def test(cnt, *, mask, color: str, reject, grown: bool = False) -> bool:
-            """Test one contour of ``mask``; append a detection and return True if it passes.  ``reject``
-            records a rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs are tested next)."""
+        def test(cnt, *, mask, origin: tuple[int, int], color: str, reject, grown: bool = False) -> bool:
+            """Test one contour (region coordinates) of ``mask`` (a crop of the region whose pixel (0, 0) is the
+            region's ``origin``); append a detection and return True if it passes.  ``reject`` records a
+            rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs are tested next)."""
             if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
                 return False
             bx, by, bw, bh = cv2.boundingRect(cnt)
@@ -691,7 +714,8 @@ class MarkerDetector:
                 return False
             blob = np.zeros((bh, bw), np.uint8)
             cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
-            blob &= mask[by:by + bh, bx:bx + bw] > 0        # holes of other blobs stay out
+            mx, my = bx - origin[0], by - origin[1]
+            blob &= mask[my:my + bh, mx:mx + bw] > 0        # holes of other blobs stay out
             mo = cv2.moments(blob, binaryImage=True)
             area = mo["m00"]
             if area < bp.min_area_px or area > max_area:
@@ -759,7 +783,6 @@ class MarkerDetector:
             found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
             return True
 
-        hue, val = hsv[:, :, 0].copy(), hsv[:, :, 2].copy()
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
             clipped = None
@@ -767,36 +790,51 @@ class MarkerDetector:
             cal = self.thresholds.blob[color]
             if not hp.enabled:
                 mask = _channel_mask(h=hue, c=sat, v=val, rng_=cal)
-            else:
-                # the masks from shared planes (bit-identical to _channel_mask of each range)
-                loose_range = _growth_range(ranges=self.thresholds.blob, color=color, hp=hp)
-                chroma_ok = _at_least(sat, cal.sat_min)
-                mask = _channel_mask(h=hue, c=sat, v=val, rng_=cal, chroma_ok=chroma_ok)
-                loose_hue = None
-                seed_mask = mask
-                if clipped is not None:
-                    # where the paint's own channel clips, the others still rise with exposure and the hue drifts
-                    # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
-                    loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
-                    extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped)
-                    if cal.val_min > hp.clipped_val_dn:
-                        extra = cv2.bitwise_and(extra, _at_least(val, cal.val_min))
-                    seed_mask = cv2.bitwise_or(mask, extra)
-                seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
-                if cv2.countNonZero(seeds):
-                    if loose_hue is None:
-                        loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
-                    loose = _channel_mask(h=hue, c=sat, v=val, rng_=loose_range, hue_in=loose_hue)
-                    grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
-                    accepted = np.zeros_like(mask)
-                    for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]:
-                        if test(cnt, mask=grown, color=color, reject=lambda why: count("grown_" + why), grown=True):
-                            cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED)
-                    mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
-            contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-            for cnt in contours:
-                test(cnt, mask=mask, color=color, reject=count)
+                box = _crop_around(mask, pad_px=CROP_PAD_PX)
+                if box is None:
+                    continue
+                ys, xs, origin = box
+                self._test_contours(mask[ys, xs], origin=origin, test=test, color=color, reject=count)
+                continue
+            # Every mask below lies inside the loose one (a wider hue range, a lower chroma, the same V floor):
+            # its bounding box, padded past the seed erosion's reach, holds all of this colour's work.
+            loose_range = _growth_range(ranges=self.thresholds.blob, color=color, hp=hp)
+            loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
+            loose = _channel_mask(h=hue, c=sat, v=val, rng_=loose_range, hue_in=loose_hue)
+            box = _crop_around(loose, pad_px=CROP_PAD_PX)
+            if box is None:
+                continue
+            ys, xs, origin = box
+            h_c, c_c, v_c, loose_hue, loose = hue[ys, xs], sat[ys, xs], val[ys, xs], loose_hue[ys, xs], loose[ys, xs]
+            # the masks from shared planes (bit-identical to _channel_mask of each range)
+            chroma_ok = _at_least(c_c, cal.sat_min)
+            mask = _channel_mask(h=h_c, c=c_c, v=v_c, rng_=cal, chroma_ok=chroma_ok)
+            seed_mask = mask
+            if clipped is not None:
+                # where the paint's own channel clips, the others still rise with exposure and the hue drifts
+                # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
+                extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped[ys, xs])
+                if cal.val_min > hp.clipped_val_dn:
+                    extra = cv2.bitwise_and(extra, _at_least(v_c, cal.val_min))
+                seed_mask = cv2.bitwise_or(mask, extra)
+            seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
+            if cv2.countNonZero(seeds):
+                grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
+                accepted = np.zeros_like(mask)
+                for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
+                    if test(cnt, mask=grown, origin=origin, color=color,
+                            reject=lambda why: count("grown_" + why), grown=True):
+                        cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED,
+                                         offset=(-origin[0], -origin[1]))
+                mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
+            self._test_contours(mask, origin=origin, test=test, color=color, reject=count)
         return found
+
+    @staticmethod
+    def _test_contours(mask: np.ndarray, *, origin: tuple[int, int], test, color: str, reject) -> None:
+        """``test`` each outer contour of ``mask`` (a crop of the region at ``origin``) as a ``color`` blob."""
+        for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
+            test(cnt, mask=mask, origin=origin, color=color, reject=reject)
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
                           radius_px: float | None, a_size: float) -> str:
