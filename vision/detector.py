@@ -533,8 +533,14 @@ def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
         # not blurred further: a blur would carry the open gate of a bright sky down over the far markers at
         # the horizon, which the erosion in the black level has kept out
         w = cv2.resize(w_small, (W, H), interpolation=cv2.INTER_LINEAR)
-        open_ = w > 0.0
-        bg[open_] = np.rint(bg[open_] * (1.0 - w[open_]) + norm[open_] * w[open_]).astype(np.uint8)
+        # the blend only where the upsampled weight can be non-zero: within a block of an open block (bilinear)
+        rows, cols, _ = _crop_around((w_small > 0.0).view(np.uint8), pad_px=VEIL_CROP_PAD_BLOCKS)
+        sy, sx = H / w_small.shape[0], W / w_small.shape[1]          # k, or about k for a window
+        ys = slice(int(math.floor(rows.start * sy)), min(int(math.ceil(rows.stop * sy)), H))
+        xs = slice(int(math.floor(cols.start * sx)), min(int(math.ceil(cols.stop * sx)), W))
+        bg_in, w_in, norm_in = bg[ys, xs], w[ys, xs], norm[ys, xs]
+        open_ = w_in > 0.0
+        bg_in[open_] = np.rint(bg_in[open_] * (1.0 - w_in[open_]) + norm_in[open_] * w_in[open_]).astype(np.uint8)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
     return h, cn8, v, bg
 
@@ -608,6 +614,7 @@ def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) 
     return cv2.compare(lo, 128, cv2.CMP_EQ)
 
 
+VEIL_CROP_PAD_BLOCKS = 2   # the veil blend's crop: open blocks and two more around (bilinear upsampling reaches one)
 CROP_PAD_PX = 2   # a colour's crop reaches this far past its mask's bounding box: a mask pixel on the crop's
                   # edge would keep its 3x3 seed core (erosion reads outside as set), one pixel off it does not
 
