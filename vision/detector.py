@@ -454,7 +454,7 @@ def _gate_black(block_means: np.ndarray, params: FeatureParams) -> np.ndarray:
 
 def _typical_black_dn(gate_black: np.ndarray) -> float:
     """A frame's typical black level: the median over its blocks of the gate's black level."""
-    return float(np.median(gate_black))
+    return median_dn(gate_black)
 
 
 def black_level_blocks(img: np.ndarray, params: FeatureParams) -> tuple[np.ndarray, np.ndarray]:
