@@ -33,6 +33,7 @@ written by ``python -m vision.calibrate``):
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -177,8 +178,14 @@ class HysteresisParams:
     chroma_frac: float = 0.7        # looser chroma threshold: this fraction of the colour's sat_min
     hue_pad: int = 10               # hue range widened by this many levels (0-255) on each side, never past the
                                     # middle of the gap to the neighbouring colour's range
-    seed_core_px: int = 3           # growth starts only from calibrated-mask pixels with this square all in the mask
-                                    # (a solid core: noise specks and 1-2 px tall far markers do not grow)
+    seed_core_px: int = 3           # growth starts only from pixels of the calibrated hue range at the looser chroma
+                                    # with this square all such (a solid core: noise specks and 1-2 px tall far
+                                    # markers do not grow). The looser chroma in the seeds (the calibrated one
+                                    # before): veiled and pastel markers (glare, light gradient, lens flare) whose
+                                    # chroma feature fell under the calibrated threshold in most pixels; paper set
+                                    # 1112 -> 1122 (seed 0) and 1077 -> 1087 (seed 1) of ~1196 markers, false
+                                    # positives 11 -> 10 and 15 -> 15; approach 193 -> 202 and 186 -> 191 of ~367,
+                                    # 7 -> 9 and 32 -> 30
     clipped_val_dn: int = 250       # pixels this bright (V = the max channel, after the pre-blur) seed growth with
                                     # the loose hue range and the calibrated chroma (256: off)
     min_darkening_dn: float = 1.0   # a grown blob's mean min(R, G, B) must lie this far below its ring's: paint
@@ -815,15 +822,18 @@ class MarkerDetector:
             h_c, c_c, v_c, loose_hue, loose = hue[ys, xs], sat[ys, xs], val[ys, xs], loose_hue[ys, xs], loose[ys, xs]
             # the masks from shared planes (bit-identical to _channel_mask of each range)
             chroma_ok = _at_least(c_c, cal.sat_min)
-            mask = _channel_mask(h=h_c, c=c_c, v=v_c, rng_=cal, chroma_ok=chroma_ok)
-            seed_mask = mask
+            cal_hue = cv2.LUT(h_c, _hue_lut(cal))
+            mask = _channel_mask(h=h_c, c=c_c, v=v_c, rng_=cal, hue_in=cal_hue, chroma_ok=chroma_ok)
+            # seeds: the calibrated hue range at the loose chroma (a superset of the calibrated mask)
+            seed_mask = _channel_mask(h=h_c, c=c_c, v=v_c, rng_=dataclasses.replace(cal, sat_min=loose_range.sat_min),
+                                      hue_in=cal_hue)
             if clipped is not None:
                 # where the paint's own channel clips, the others still rise with exposure and the hue drifts
                 # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
                 extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped[ys, xs])
                 if cal.val_min > hp.clipped_val_dn:
                     extra = cv2.bitwise_and(extra, _at_least(v_c, cal.val_min))
-                seed_mask = cv2.bitwise_or(mask, extra)
+                seed_mask = cv2.bitwise_or(seed_mask, extra)
             seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
             if cv2.countNonZero(seeds):
                 grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
