@@ -60,6 +60,7 @@ HALO_TINT = np.array([1.0, 0.95, 0.85], dtype=np.float32)
 GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated (it is smooth)
 FLARE_GRID_PX = 4            # ghosts computed every 4 px (soft-edged discs and rings)
 MOTION_GRID_PX = 8           # warp maps computed every 8 px (smooth except at the horizon, where both agree)
+MOTION_GRID_PAD_CELLS = 1    # the warp grid reaches one cell past the image: its interpolation never clamps
 HALO_REACH = 4.0             # flare halo computed out to 4 radii (exp(-16): 1e-7 of its peak)
 MIN_BLUR_PX = 0.25           # below this much image motion the frame is left sharp
 
@@ -274,21 +275,33 @@ class ImagingPipeline:
             self._gradients[ev] = self.gradient_map(ev)
         return self._gradients[ev]
 
-    def _coarse_centres(self, *, step_px: int) -> tuple[np.ndarray, np.ndarray]:
+    def _coarse_centres(self, *, step_px: int, pad_cells: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Coarse-grid pixel centres 8i+4 (for step 8) along u (wc,) and v (hc,), continuous coordinates.
 
         Sampled so that ``cv2.resize(coarse, (W, H), INTER_LINEAR)`` interpolates
         a function of them back onto the full-resolution pixel centres.
+        ``pad_cells`` more cells on every side (i = -pad_cells .. wc + pad_cells - 1)
+        reach past the image border (see :meth:`blur_fields`).
         """
         hc, wc = self.camera.height_px // step_px, self.camera.width_px // step_px
-        return (np.arange(wc) + 0.5) * step_px, (np.arange(hc) + 0.5) * step_px
+        return ((np.arange(-pad_cells, wc + pad_cells) + 0.5) * step_px,
+                (np.arange(-pad_cells, hc + pad_cells) + 0.5) * step_px)
 
-    def _coarse_pixels(self, *, step_px: int) -> np.ndarray:
-        """(hc, wc, 3) homogeneous :meth:`_coarse_centres`, kept per step."""
-        key = f"coarse_pixels_{step_px}"
+    def _coarse_pixels(self, *, step_px: int, pad_cells: int = 0) -> np.ndarray:
+        """(hc, wc, 3) homogeneous :meth:`_coarse_centres`, kept per step and padding."""
+        key = f"coarse_pixels_{step_px}_{pad_cells}"
         if key not in self._buffers:
-            uu, vv = np.meshgrid(*self._coarse_centres(step_px=step_px))
+            uu, vv = np.meshgrid(*self._coarse_centres(step_px=step_px, pad_cells=pad_cells))
             self._buffers[key] = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
+        return self._buffers[key]
+
+    def _coarse_ray_norms(self, *, step_px: int, pad_cells: int) -> np.ndarray:
+        """(hc, wc) |K^-1 x| of :meth:`_coarse_pixels`: the length of each pixel's ray in any camera
+        orientation (rotations keep lengths), kept."""
+        key = f"coarse_ray_norms_{step_px}_{pad_cells}"
+        if key not in self._buffers:
+            pix = self._coarse_pixels(step_px=step_px, pad_cells=pad_cells)
+            self._buffers[key] = np.linalg.norm(pix @ self._K_inv.T, axis=-1)
         return self._buffers[key]
 
     def _coarse_rays(self, *, step_px: int, R_cam_to_runway: np.ndarray) -> np.ndarray:
@@ -378,11 +391,11 @@ class ImagingPipeline:
         p_body = np.asarray(state.p_runway_m) + np.asarray(state.v_runway_mps) * dt_s
         return self.camera.pose_in_runway(R_body_to_runway=R_body, p_body_runway_m=p_body)
 
-    def warp_to_mid_exposure(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def warp_to_mid_exposure(self, *, state, dt_s: float, pad_cells: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Where each pixel of the image ``dt_s`` off mid-exposure looks in the mid-exposure image, on the
         coarse grid of :meth:`_coarse_pixels` (pixel-index units): pixel (i, j) of the image at mid + dt sees
         what the mid image shows at (u[j, i], v[j, i]).  Ground plane z = 0 below the horizon, points at
-        infinity above it.
+        infinity above it.  ``pad_cells``: the grid extends that many cells past every image border.
 
         Both are homographies of the pixel x (homogeneous, continuous coordinates), with the ray
         d = R_k K^-1 x of camera k (position p_k, z down, above the ground: p_k,z < 0) and the mid-exposure
@@ -391,7 +404,9 @@ class ImagingPipeline:
             ground (d_z > 0):  x_0 ~ K R_0^T [(p_k - p_0) e_z^T - p_k,z I] R_k K^-1 x
             sky:               x_0 ~ K R_0^T R_k K^-1 x
 
-        (the ground point p_k + t d, t = -p_k,z / d_z, seen from camera 0, scaled by d_z > 0).
+        (the ground point p_k + t d, t = -p_k,z / d_z, seen from camera 0, scaled by d_z > 0).  One product
+        of the grid with the stacked [H_ground; H_sky; d_z row] gives both images of x and the ray's height
+        component; |d| = |K^-1 x| is kept per grid.
         """
         R0, p0 = self._camera_pose_at(state=state, dt_s=0.0)
         Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
@@ -400,45 +415,62 @@ class ImagingPipeline:
         plane = np.outer(pk - p0, np.array([0.0, 0.0, 1.0])) - pk[2] * np.eye(3)
         H_ground = K @ R0.T @ plane @ ray
         H_sky = K @ R0.T @ ray
-        pix = self._coarse_pixels(step_px=MOTION_GRID_PX)
-        ground = (pix @ ray[2]) > 1e-6 * np.linalg.norm(pix @ ray.T, axis=-1)
-        x0 = np.where(ground[..., None], pix @ H_ground.T, pix @ H_sky.T)
+        pix = self._coarse_pixels(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
+        y = pix @ np.vstack([H_ground, H_sky, ray[2:3]]).T                # (hc, wc, 7): x_ground, x_sky, d_z
+        ground = y[..., 6] > 1e-6 * self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
+        x0 = np.where(ground[..., None], y[..., 0:3], y[..., 3:6])
         z = np.maximum(x0[..., 2], 1e-9)
         return x0[..., 0] / z - 0.5, x0[..., 1] / z - 0.5
 
     def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The exposure's sweep, at full resolution.
 
-        Returns M - x and D = B - A, two (H, W, 2) float32 maps (pixels, x then
-        y), where A and B are where a pixel looks at the start and at the end
-        of the exposure (:meth:`warp_to_mid_exposure`) and M = (A + B) / 2,
-        computed on the coarse grid and interpolated; and an (H,) bound on
-        |D| per row (the larger of the two coarse rows around it:
-        interpolation does not exceed it).
+        Returns M and D = B - A, two (H, W, 2) float32 maps (pixel-index units, x then y), where A and B are
+        where a pixel looks at the start and at the end of the exposure (:meth:`warp_to_mid_exposure`) and
+        M = (A + B) / 2 is where it looks at mid-exposure, computed on the coarse grid and interpolated; and
+        an (H,) bound on |D| per row (the larger of the two coarse rows around it: interpolation does not
+        exceed it).  M and D are views of kept buffers, overwritten by the next call.
+
+        The coarse grid is padded by p = MOTION_GRID_PAD_CELLS cells on every side and resized onto the padded
+        full grid,
+
+            full(j) = coarse((j + 1/2) / s - 1/2),   j = 0 .. (n + 2p) s - 1,   image pixel j - p s
+
+        (s = MOTION_GRID_PX, n coarse cells across), whose image window [p s, p s + W) never reaches resize's
+        clamped border: M, a field near the identity, interpolates as it is (absolute, no per-pixel grid to
+        add), to the pixel centres of any image size.
         """
         half = self.imaging.motion_blur_exposure_s / 2.0
-        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half)
-        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half)
-        gx, gy = (c - 0.5 for c in self._coarse_centres(step_px=MOTION_GRID_PX))   # pixel-index units
-        hc = gy.size
+        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
+        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half, pad_cells=MOTION_GRID_PAD_CELLS)
+        s = MOTION_GRID_PX
+        gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5       # pixel-index units, padded rows
         h, w = self.camera.height_px, self.camera.width_px
-        mid = np.stack([(ax + bx) / 2.0 - gx[None, :], (ay + by) / 2.0 - gy[:, None]], axis=-1).astype(np.float32)
+        size = (ax.shape[1] * s, ax.shape[0] * s)                     # the padded full grid (W', H')
+        mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1).astype(np.float32)
         sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
         coarse_row = np.sqrt(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2, axis=1))
-        below = np.clip(np.searchsorted(gy, np.arange(h), side="right") - 1, 0, hc - 1)   # coarse row at or above
-        row_bound = np.maximum(coarse_row[below], coarse_row[np.minimum(below + 1, hc - 1)])
-        return (cv2.resize(mid, (w, h), interpolation=cv2.INTER_LINEAR),
-                cv2.resize(sweep, (w, h), interpolation=cv2.INTER_LINEAR), row_bound)
+        below = np.searchsorted(gy, np.arange(h), side="right") - 1        # padded coarse row at or above
+        row_bound = np.maximum(coarse_row[below], coarse_row[below + 1])
+        o = MOTION_GRID_PAD_CELLS * s
+        window = (slice(o, o + h), slice(o, o + w))
+        mid_full = cv2.resize(mid, size, dst=self._buffer("blur_mid", channels=2, size=size),
+                              interpolation=cv2.INTER_LINEAR)
+        sweep_full = cv2.resize(sweep, size, dst=self._buffer("blur_sweep", channels=2, size=size),
+                                interpolation=cv2.INTER_LINEAR)
+        return mid_full[window], sweep_full[window], row_bound
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
         return float(self.blur_fields(state=state)[2].max())
 
-    def _buffer(self, name: str, *, channels: int, dtype=np.float32) -> np.ndarray:
-        """An (H, W, channels) work array kept between frames (fresh ones cost page faults)."""
+    def _buffer(self, name: str, *, channels: int, dtype=np.float32, size: tuple[int, int] | None = None) -> np.ndarray:
+        """An (H, W, channels) work array kept between frames (fresh ones cost page faults); ``size`` = (W', H')
+        for another than the image's."""
         buf = self._buffers.get(name)
         if buf is None:
-            buf = np.empty((self.camera.height_px, self.camera.width_px, channels), dtype=dtype)
+            w, h = size or (self.camera.width_px, self.camera.height_px)
+            buf = np.empty((h, w, channels), dtype=dtype)
             self._buffers[name] = buf
         return buf
 
@@ -489,7 +521,7 @@ class ImagingPipeline:
         samples the frame differs by 0.1-0.2 levels of 255 on average, up to a
         few levels at sharp edges (tests/test_camera_conditions.py); within a
         blur length of the image border the replicated border enters once per
-        level.
+        level.  Works on ``lin`` in place (the remaps read an RGBA copy of it).
         """
         if self.imaging.motion_blur_exposure_s <= 0.0:
             return lin
@@ -506,8 +538,7 @@ class ImagingPipeline:
         rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
         xy, warped = self._buffer("map", channels=2)[:b - a], self._buffer("warped", channels=4)
         acc = self._buffer("acc", channels=4)[:b - a]        # row j is image row a + j
-        d_band = sweep[a:b]
-        m_band = cv2.add(mid[a:b], grid[a:b], dst=mid[a:b])  # M(x), where the pixel looks at mid-exposure
+        d_band, m_band = sweep[a:b], mid[a:b]
         # xy = M + s0 D, over each run of rows with one s0 (the bands' edges bound a few runs)
         edges = np.flatnonzero(np.diff(s0)) + 1
         for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]):
@@ -521,10 +552,9 @@ class ImagingPipeline:
             cv2.scaleAdd(sweep[start:stop], 0.5 ** level, grid[rows], dst=xy[rows])
             cv2.remap(acc, xy[rows], None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
             cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
-        out = self._buffer("blurred", channels=3)           # kept, as the other work arrays
-        out[:a], out[b:] = lin[:a], lin[b:]                 # rows that move less than MIN_BLUR_PX
-        cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=out[a:b])
-        return out
+        # in place: the remaps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
+        cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=lin[a:b])
+        return lin
 
     def _noise(self, img: np.ndarray) -> np.ndarray:
         a = self.imaging.noise_amplitude_dn
