@@ -16,7 +16,7 @@ import pytest
 
 from tests.camera_helpers import laplacian_energy, scenario_with
 from sim.camera.approach import approach_state, make_state
-from sim.camera.conditions import encode_linear, gain_lut, srgb_decode_lut
+from sim.camera.conditions import encode_levels, encode_linear, gain_lut, srgb_decode_lut, srgb_decode_lut16
 from sim.camera.renderer import CameraRenderer
 
 W, H = 320, 240
@@ -48,6 +48,7 @@ def test_camera_srgb_round_trip_is_exact():
     lin = cv2.LUT(codes, srgb_decode_lut())
     assert np.array_equal(encode_linear(lin), codes)
     assert np.array_equal(gain_lut(1.0), np.arange(256, dtype=np.uint8))
+    assert np.array_equal(encode_levels(srgb_decode_lut16()), np.arange(256, dtype=np.uint8))
 
 
 def test_camera_encode_is_the_exact_curve_but_for_16_bit_quantisation():
@@ -179,6 +180,12 @@ def _spinning(state, *, q_radps: float):
                       omega_body_radps=(0.0, q_radps, 0.0))
 
 
+def _flying(state, *, q_radps: float):
+    """The state at its own velocity, pitching at ``q_radps``."""
+    return make_state(p_runway_m=state.p_runway_m, R_body_to_runway=state.R_body_to_runway,
+                      v_runway_mps=state.v_runway_mps, omega_body_radps=(0.0, q_radps, 0.0))
+
+
 def test_camera_motion_blur_grows_with_the_motion(rig):
     scenario, renderer, state, base = rig
     T = scenario.imaging.motion_blur_exposure_s
@@ -221,8 +228,7 @@ def _direct_blur(pipeline, lin, *, state, samples: int) -> np.ndarray:
 @pytest.mark.parametrize("q_radps", [0.0, 0.5])
 def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps):
     scenario, renderer, state, base = rig
-    moving = make_state(p_runway_m=state.p_runway_m, R_body_to_runway=state.R_body_to_runway,
-                        v_runway_mps=state.v_runway_mps, omega_body_radps=(0.0, q_radps, 0.0))
+    moving = _flying(state, q_radps=q_radps)
     pipe = renderer.pipeline
     lin = cv2.LUT(base.image_rgb, srgb_decode_lut())
     extent = pipe.blur_extent_px(state=moving)
@@ -238,6 +244,25 @@ def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps)
     assert err.mean() < 0.5
     assert np.percentile(err, 99) <= 8.0
     assert np.abs(fast - base.image_rgb).mean() > 3.0 * err.mean()
+
+
+@pytest.mark.parametrize("q_radps", [0.0, 0.5])
+def test_camera_motion_blur_on_16_bit_levels_matches_the_float_blur(rig, q_radps):
+    scenario, renderer, state, base = rig
+    moving = _flying(state, q_radps=q_radps)
+    pipe = renderer.pipeline
+    blurred = pipe._motion_blur(cv2.LUT(base.image_rgb, srgb_decode_lut()), state=moving)
+    ref = encode_linear(blurred)
+    out = apply(renderer, base, ("motion_blur",), state=moving)      # the encoded frame: blurred on 16-bit levels
+    diff = np.abs(out.astype(np.int16) - ref)
+    # the levels round to 1/65535 at each remap and average: a code moves by one only near a rounding boundary
+    # (measured at 320x240: 0.15 % of the values at q = 0, 0.2 % at q = 0.5)
+    assert diff.max() <= 1
+    assert np.count_nonzero(diff) / diff.size < 0.01, np.count_nonzero(diff) / diff.size
+    # a linear condition after it works on the blurred radiance, back in float32
+    gain = np.float32(2.0 ** scenario.imaging.low_exposure_ev)
+    darker = apply(renderer, base, ("motion_blur", "low_exposure"), state=moving)
+    assert np.abs(darker.astype(np.int16) - encode_linear(blurred * gain)).max() <= 1
 
 
 def test_camera_motion_blur_comes_from_the_flight_velocity_too(rig):

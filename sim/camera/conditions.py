@@ -8,7 +8,8 @@ exactly with a look-up table, re-encoded through a 16-bit one); the
 pipeline converts between the encoded 8-bit image and a float32 linear image
 only when the domain changes, and clips at 1.0 (the sensor's full well) only
 when it re-encodes, so stacked linear conditions combine as light does before
-the sensor.
+the sensor.  motion_blur of a frame still encoded (no linear value above 1)
+works on 16-bit linear levels instead, decoded and encoded by table.
 
 ========================  ===================================================================
 condition                 what it does (parameters in ``[imaging]``)
@@ -107,6 +108,18 @@ def srgb_encode_lut16() -> np.ndarray:
     return srgb_encode_codes(np.arange(LINEAR_LEVELS + 1, dtype=np.float64) / LINEAR_LEVELS)
 
 
+def srgb_decode_lut16() -> np.ndarray:
+    """(256,) uint16: the 16-bit linear level round(65535 x decode(c)) of each sRGB code, as :func:`encode_linear`
+    quantises the float32 decode (so ``encode_levels`` of these gives the codes back)."""
+    return np.round(srgb_decode_lut().astype(np.float64) * LINEAR_LEVELS).astype(np.uint16)
+
+
+def encode_levels(levels: np.ndarray) -> np.ndarray:
+    """uint16 linear levels k (radiance k / 65535) -> 8-bit sRGB codes, LUT16[k] (:func:`srgb_encode_lut16`)."""
+    # mode='clip': every uint16 is in range, and numpy's bounds-checked 'raise' mode costs a third more
+    return np.take(srgb_encode_lut16(), levels, mode="clip")
+
+
 def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
     """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1.
 
@@ -123,9 +136,7 @@ def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.n
     flat = np.ascontiguousarray(lin).reshape(lin.shape[0], -1)
     dst = None if scratch is None else scratch.reshape(flat.shape)
     levels = cv2.multiply(flat, float(LINEAR_LEVELS), dst=dst, dtype=cv2.CV_16U)   # rounds; saturates at 0, 65535
-    # mode='clip': the levels are in range already (saturated above), and numpy's bounds-checked 'raise' mode
-    # costs a third more
-    return np.take(srgb_encode_lut16(), levels, mode="clip").reshape(lin.shape)
+    return encode_levels(levels).reshape(lin.shape)
 
 
 @dataclass(frozen=True)
@@ -170,6 +181,7 @@ class ImagingPipeline:
         self.rng = rng
         self.ghosts = draw_ghosts(rng=rng, count=imaging.flare_ghosts, palette=imaging.flare_palette)
         self._decode = srgb_decode_lut()
+        self._decode16 = srgb_decode_lut16()
         self._luts: dict[float, np.ndarray] = {}
         self._gradients: dict[float, np.ndarray] = {}
         self._buffers: dict[str, np.ndarray] = {}      # work arrays and grids kept between frames
@@ -203,22 +215,33 @@ class ImagingPipeline:
         if image_rgb.shape != self.shape or image_rgb.dtype != np.uint8:
             raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
                              f"render at the camera's resolution")
-        img, lin = image_rgb, None
+        img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
         im = self.imaging
         for cond in conditions:
             if cond == "normal":
                 continue
+            if cond == "motion_blur" and lin is None and levels is None:
+                # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
+                if state is not None:
+                    levels = self._motion_blur_encoded(img, state=state)
+                continue
+            if cond == "noise":
+                img, lin, levels = self._encoded(img, lin=lin, levels=levels), None, None
+                img = self._noise(img)
+                continue
+            if levels is not None:
+                # a linear condition after the 16-bit blur: float32 radiance from here on (as a single channel:
+                # cv2 would take a scalar as (s, 0, 0, 0) for three)
+                flat = levels.reshape(levels.shape[0], -1)
+                lin = cv2.multiply(flat, 1.0 / LINEAR_LEVELS, dtype=cv2.CV_32F,
+                                   dst=self._buffer("linear", channels=3).reshape(flat.shape)).reshape(levels.shape)
+                levels = None
             if cond in ("high_exposure", "low_exposure"):
                 ev = im.high_exposure_ev if cond == "high_exposure" else im.low_exposure_ev
                 if lin is not None:
                     lin *= np.float32(2.0 ** ev)
                 else:
                     img = cv2.LUT(img, self._gain_lut(2.0 ** ev))
-                continue
-            if cond == "noise":
-                if lin is not None:
-                    img, lin = self._encode(lin), None
-                img = self._noise(img)
                 continue
             if lin is None:
                 # decoded into a kept buffer: the linear image never leaves the pipeline, so the conditions
@@ -238,11 +261,15 @@ class ImagingPipeline:
                     lin = self._motion_blur(lin, state=state)
             else:
                 raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
-        if lin is not None:
-            img = self._encode(lin)
-        return img
+        return self._encoded(img, lin=lin, levels=levels)
 
     # --- conditions ----------------------------------------------------------------------------
+
+    def _encoded(self, img: np.ndarray, *, lin: np.ndarray | None, levels: np.ndarray | None) -> np.ndarray:
+        """The 8-bit image of whichever domain holds the frame: float32 ``lin``, 16-bit ``levels`` or ``img``."""
+        if lin is not None:
+            return self._encode(lin)
+        return img if levels is None else encode_levels(levels)
 
     def _encode(self, lin: np.ndarray) -> np.ndarray:
         return encode_linear(lin, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
@@ -523,21 +550,67 @@ class ImagingPipeline:
         blur length of the image border the replicated border enters once per
         level.  Works on ``lin`` in place (the remaps read an RGBA copy of it).
         """
-        if self.imaging.motion_blur_exposure_s <= 0.0:
+        plan = self._blur_plan(state=state)
+        if plan is None:
             return lin
+        mid, sweep, bands = plan
+        # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
+        rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
+        acc = self._doubling(rgba, mid=mid, sweep=sweep, bands=bands)
+        a, b = bands[0]
+        # in place: the remaps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
+        cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=lin[a:b])
+        return lin
+
+    def _motion_blur_encoded(self, img: np.ndarray, *, state) -> np.ndarray | None:
+        """:meth:`_motion_blur` of the encoded frame ``img`` on 16-bit linear levels: the (H, W, 3) uint16 levels
+        k = 65535 x radiance of the blurred frame, or None where it stays sharp.
+
+        k = round(65535 x decode(code)) by table (:func:`srgb_decode_lut16`, straight into 4 channels), the
+        same doubling on the levels, and :func:`encode_levels` back without a float multiply: half the memory
+        traffic of float32, and no float conversion either way.  The encoded frame's radiance is at most
+        1 (65535), and so is any average of it; each remap and average rounds to the level, 0.5 / 65535 of
+        full scale (against 1/255/12.92 between the darkest 8-bit codes): at most a code here and there
+        moves by one against the float32 blur (tests/test_camera_conditions.py).
+        """
+        plan = self._blur_plan(state=state)
+        if plan is None:
+            return None
+        mid, sweep, bands = plan
+        rgba8 = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba8", channels=4, dtype=np.uint8))
+        rgba = cv2.LUT(rgba8, self._decode16, dst=self._buffer("rgba16", channels=4, dtype=np.uint16))
+        acc = self._doubling(rgba, mid=mid, sweep=sweep, bands=bands)
+        (a, b), h = bands[0], self.camera.height_px
+        levels = self._buffer("blurred16", channels=3, dtype=np.uint16)
+        for rows in (slice(0, a), slice(b, h)):             # rows that move less than MIN_BLUR_PX
+            if rows.stop > rows.start:
+                cv2.LUT(img[rows], self._decode16, dst=levels[rows])
+        cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=levels[a:b])
+        return levels
+
+    def _blur_plan(self, *, state) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]] | None:
+        """M and D of :meth:`blur_fields` and the :meth:`blur_levels` of the state's sweep, None if nothing
+        moves enough to blur."""
+        if self.imaging.motion_blur_exposure_s <= 0.0:
+            return None
         mid, sweep, row_bound = self.blur_fields(state=state)
         bands = self.blur_levels(row_bound)
-        if not bands:
-            return lin
+        return (mid, sweep, bands) if bands else None
+
+    def _doubling(self, rgba: np.ndarray, *, mid: np.ndarray, sweep: np.ndarray,
+                  bands: list[tuple[int, int]]) -> np.ndarray:
+        """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
+        or 16-bit levels), along :meth:`blur_fields`' M and D: the blurred rows of the outer band, (b - a, W, 4),
+        in a kept buffer of ``rgba``'s depth."""
         (a, b), grid = bands[0], self._pixel_grid()
         levels = np.zeros(b - a, dtype=np.float32)           # how many levels each row of the band gets
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
         s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
-        # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
-        rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
-        xy, warped = self._buffer("map", channels=2)[:b - a], self._buffer("warped", channels=4)
-        acc = self._buffer("acc", channels=4)[:b - a]        # row j is image row a + j
+        depth = rgba.dtype
+        xy = self._buffer("map", channels=2)[:b - a]
+        warped = self._buffer(f"warped_{depth.name}", channels=4, dtype=depth)
+        acc = self._buffer(f"acc_{depth.name}", channels=4, dtype=depth)[:b - a]   # row j is image row a + j
         d_band, m_band = sweep[a:b], mid[a:b]
         # xy = M + s0 D, over each run of rows with one s0 (the bands' edges bound a few runs)
         edges = np.flatnonzero(np.diff(s0)) + 1
@@ -552,9 +625,7 @@ class ImagingPipeline:
             cv2.scaleAdd(sweep[start:stop], 0.5 ** level, grid[rows], dst=xy[rows])
             cv2.remap(acc, xy[rows], None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
             cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
-        # in place: the remaps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
-        cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=lin[a:b])
-        return lin
+        return acc
 
     def _noise(self, img: np.ndarray) -> np.ndarray:
         a = self.imaging.noise_amplitude_dn
