@@ -56,6 +56,7 @@ from vision.camera_model import PinholeCamera
 
 SRGB_KNEE_LINEAR = 0.0031308
 LINEAR_LEVELS = 65535        # linear radiance is quantised to 16 bits before the 8-bit sRGB encode
+ENCODE_STRIP_VALUES = 1 << 16  # values per table look-up of the encode: their int64 indices (512 KiB) stay in L2
 GLARE_TINT = np.array([1.0, 0.97, 0.90], dtype=np.float32)   # the sun's reflection is slightly warm
 HALO_TINT = np.array([1.0, 0.95, 0.85], dtype=np.float32)
 GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated (it is smooth)
@@ -115,9 +116,17 @@ def srgb_decode_lut16() -> np.ndarray:
 
 
 def encode_levels(levels: np.ndarray) -> np.ndarray:
-    """uint16 linear levels k (radiance k / 65535) -> 8-bit sRGB codes, LUT16[k] (:func:`srgb_encode_lut16`)."""
-    # mode='clip': every uint16 is in range, and numpy's bounds-checked 'raise' mode costs a third more
-    return np.take(srgb_encode_lut16(), levels, mode="clip")
+    """uint16 linear levels k (radiance k / 65535) -> 8-bit sRGB codes, LUT16[k] (:func:`srgb_encode_lut16`).
+
+    Looked up ENCODE_STRIP_VALUES at a time: numpy copies the indices to int64 first, and a strip's copy
+    stays in the cache where the whole image's (8 bytes a value) would go out to memory and back.
+    """
+    lut, flat = srgb_encode_lut16(), levels.reshape(-1)
+    out = np.empty(flat.shape, dtype=np.uint8)
+    for i in range(0, flat.size, ENCODE_STRIP_VALUES):
+        # mode='clip': every uint16 is in range, and numpy's bounds-checked 'raise' mode costs a third more
+        np.take(lut, flat[i:i + ENCODE_STRIP_VALUES], mode="clip", out=out[i:i + ENCODE_STRIP_VALUES])
+    return out.reshape(levels.shape)
 
 
 def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
