@@ -30,8 +30,19 @@ def test_blob_recall_per_colour_at_paper_geometry(scores):
 
 
 def test_blob_false_positives_bounded(scores):
+    # measured on these 40 images: 2 (6 before the ring contrast scaled with the surround's darkness)
     res = scores["blob"]
-    assert res.n_false_positives / res.n_images <= 1.0
+    assert res.n_false_positives / res.n_images <= 0.1, res.n_false_positives
+
+
+def test_noise_specks_in_dark_shadows_are_not_markers():
+    """Uniform noise over a floor with dark shadows, no marker: the brightness-normalised chroma of the shadows'
+    noise specks is amplified by the dark divisor, and the ring-contrast test scales its noise floor with it."""
+    rng = np.random.default_rng(606)
+    n = [len(detect_markers(synth_photo(rng, condition="noise", scene="paper", with_markers=False).image_rgb))
+         for _ in range(8)]
+    # measured: [0] * 8 (before the scaling: 14, 12 of them in one frame)
+    assert sum(n) <= 1, n
 
 
 def test_blob_beats_paper_pipeline(scores):
