@@ -139,7 +139,7 @@ class BlobParams:
                                     # brightness) is typical (its median), and scaled by median / the ring's mean
                                     # divisor where the ring is darker: the feature divides the same sensor noise
                                     # by less there (blue specks in dark shadows were 93 of the paper set's 147
-                                    # false positives, fifth-session bench)
+                                    # false positives, bench_detector --seed 0 at d354148)
     min_raw_contrast_dn: float = 10.0  # ... and in the chroma's own 8-bit levels (the contrast times the ring's
                                     # divisor / ref_level) at least this: in dark pixels the normalisation
                                     # amplifies the quantisation and JPEG chroma errors of a few levels (the
@@ -780,7 +780,8 @@ class MarkerDetector:
             s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
             contrast = s_in - s_ring
             # a darker surround divides the same sensor noise by less: the feature's noise there is larger
-            ring_divisor = max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any() else typical_divisor
+            ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any()
+                            else typical_divisor)
             min_contrast = max(bp.min_sat_contrast,
                                bp.contrast_noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
                                bp.min_raw_contrast_dn * self.params.features.ref_level / ring_divisor)

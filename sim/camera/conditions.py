@@ -480,7 +480,7 @@ class ImagingPipeline:
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
         bx, by = self.warp_to_mid_exposure(state=state, dt_s=half, pad_cells=MOTION_GRID_PAD_CELLS)
         s = MOTION_GRID_PX
-        gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5       # pixel-index units, padded rows
+        gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5   # pixel-index units, padded
         h, w = self.camera.height_px, self.camera.width_px
         size = (ax.shape[1] * s, ax.shape[0] * s)                     # the padded full grid (W', H')
         mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1).astype(np.float32)
