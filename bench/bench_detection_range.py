@@ -17,6 +17,12 @@ scored marker do not count.  Printed per cell:
   the flare (2-5 m high, pitch 0-8 deg; the frames at "F") up to D succeeds in
   >= 95 % of frames (the range over which vision can be the navigation source);
 * FP: false positives per frame.
+
+``--hint camera`` gives the detector the camera model and the frame's true
+attitude (``DetectionHint(camera=, R_body_to_runway=)``), as the closed loop
+does while it acquires the markers (blobs must then have a ground disc's shape
+at their pixel and lie below the horizon); the default ``none`` detects on the
+plain frame.
 """
 from __future__ import annotations
 
@@ -32,7 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sim.camera.renderer import CameraRenderer  # noqa: E402
 from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
-from vision.detector import MarkerDetector  # noqa: E402
+from vision.camera_model import PinholeCamera  # noqa: E402
+from vision.detector import DetectionHint, MarkerDetector  # noqa: E402
 from vision.evaluate import score_image  # noqa: E402
 from vision.render_eval import flare_state, frame_truths, glide_path_state  # noqa: E402
 
@@ -41,8 +48,10 @@ DISTANCES_M = (0, 10, 20, 30, 45, 60, 80, 100, 125, 150, 175, 200, 250, 300, 350
 MIN_SUCCESS = 0.95
 
 
-def run_cell(*, scenario, detector: MarkerDetector, frames: int, rng: np.random.Generator):
-    """{distance or 'F': (successes, counted frames)}, false positives, frames."""
+def run_cell(*, scenario, detector: MarkerDetector, frames: int, rng: np.random.Generator, with_camera: bool):
+    """{distance or 'F': (successes, counted frames)}, false positives, frames; ``with_camera``: the camera
+    and the true attitude as the detector's hint."""
+    camera = PinholeCamera.from_params(scenario.camera)
     out: dict = {}
     fp = n = 0
     with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(int(rng.integers(2**31)))) as r:
@@ -57,7 +66,8 @@ def run_cell(*, scenario, detector: MarkerDetector, frames: int, rng: np.random.
                     st = glide_path_state(scenario, distance_m=float(d), rng=rng)
                 fr = r.render(st)
                 truths = frame_truths(scenario, fr)
-                s = score_image(detector.detect(fr.image_rgb), truths)
+                hint = DetectionHint(camera=camera, R_body_to_runway=st.R_body_to_runway) if with_camera else None
+                s = score_image(detector.detect(fr.image_rgb, hint=hint), truths)
                 fp += s.n_false_positives
                 n += 1
                 req = [f for t, f in zip(truths, s.found) if t.scored]
@@ -93,13 +103,17 @@ def main(argv=None) -> int:
                     help="-1: the scenario file's own occlusion")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--detail", action="store_true", help="print successes per distance")
+    ap.add_argument("--hint", choices=("none", "camera"), default="none",
+                    help="camera: the camera model and true attitude as the detector's hint (the closed loop's "
+                         "acquisition)")
     a = ap.parse_args(argv)
     files = scenario_files(ROOT / "scenarios" / "conditions")   # not the envelopes beside them
     if a.conditions:
         files = [f for f in files if f.stem in a.conditions]
     det = MarkerDetector()
     rng = np.random.default_rng(a.seed)
-    print(f"{a.width}x{a.height}, camera pitch {a.pitch_deg} deg, {a.frames} frames per distance, seed {a.seed}; "
+    print(f"{a.width}x{a.height}, camera pitch {a.pitch_deg} deg, {a.frames} frames per distance, seed {a.seed}, "
+          f"hint {a.hint}; "
           f"range / from-touchdown range (m; '-' none) / FP per frame")
     print(f"{'condition':16s} {'occl':>5s} " + " ".join(f"{f'{s:g} m marker':>22s}" for s in a.sizes))
     t0 = time.time()
@@ -114,7 +128,8 @@ def main(argv=None) -> int:
                 if occ >= 0.0:
                     ov += (f"imaging.occlusion={occ}",)
                 sc = load_scenario(f, overrides=ov)
-                cell, fp, n = run_cell(scenario=sc, detector=det, frames=a.frames, rng=rng)
+                cell, fp, n = run_cell(scenario=sc, detector=det, frames=a.frames, rng=rng,
+                                       with_camera=a.hint == "camera")
                 far, td = summarise(cell)
                 cells.append(f"{'-' if far is None else far:>5} / {'-' if td is None else ('F' if td < 0 else td):>4}"
                              f" / {fp / n:4.2f}")
