@@ -247,3 +247,28 @@ def test_channel_masks_equal_the_inrange_mask_for_every_colour_range():
     h, c, v = (np.ascontiguousarray(hsv[:, :, k]) for k in range(3))
     for color, r in ColorThresholds.load().blob.items():
         assert np.array_equal(_channel_mask(h=h, c=c, v=v, rng_=r), _hue_mask(hsv, r)), color
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.float32])
+def test_upsampled_crop_is_the_crop_of_the_whole_upsampling(dtype):
+    """The veil blend's upsampling of a few blocks equals that of the whole image, a half block in from the
+    blocks' edges inside the image (where the blend reads), and exactly so for a window of another size."""
+    import cv2
+    from vision.detector import _upsampled_crop
+    rng = np.random.default_rng(7)
+    for (W, H), k in (((640, 480), 8), ((200, 96), 8)):
+        small = (rng.random((H // k, W // k)) * 255).astype(dtype)
+        full = cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
+        for _ in range(20):
+            r0, c0 = int(rng.integers(0, H // k - 2)), int(rng.integers(0, W // k - 2))
+            rows = slice(r0, int(rng.integers(r0 + 2, H // k + 1)))
+            cols = slice(c0, int(rng.integers(c0 + 2, W // k + 1)))
+            ys, xs = slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k)
+            got = _upsampled_crop(small, size=(W, H), rows=rows, cols=cols, ys=ys, xs=xs)
+            inner = (slice(0 if rows.start == 0 else k // 2, None if rows.stop == H // k else -(k // 2)),
+                     slice(0 if cols.start == 0 else k // 2, None if cols.stop == W // k else -(k // 2)))
+            assert np.array_equal(got[inner], full[ys, xs][inner])
+    odd = (rng.random((12, 12)) * 255).astype(dtype)           # a 100 x 97 window: the whole image is upsampled
+    rows, cols, ys, xs = slice(2, 6), slice(3, 9), slice(16, 50), slice(25, 75)
+    assert np.array_equal(_upsampled_crop(odd, size=(100, 97), rows=rows, cols=cols, ys=ys, xs=xs),
+                          cv2.resize(odd, (100, 97), interpolation=cv2.INTER_LINEAR)[ys, xs])

@@ -534,22 +534,44 @@ def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     if ground is not None:      # a bright sky also stands above the frame's black level, but carries no lobe
         w_small *= ground
     if w_small.any():
-        headroom = cv2.GaussianBlur(cv2.subtract(255, black), (0, 0), params.bg_blur_px)
-        veil = cv2.max(cv2.resize(headroom, (W, H), interpolation=cv2.INTER_LINEAR), params.veil_floor)
-        norm = cv2.max(cv2.min(bg, veil), cv2.convertScaleAbs(bg, alpha=1.0 / params.veil_max_gain))
-        # not blurred further: a blur would carry the open gate of a bright sky down over the far markers at
-        # the horizon, which the erosion in the black level has kept out
-        w = cv2.resize(w_small, (W, H), interpolation=cv2.INTER_LINEAR)
         # the blend only where the upsampled weight can be non-zero: within a block of an open block (bilinear)
         rows, cols, _ = _crop_around((w_small > 0.0).view(np.uint8), pad_px=VEIL_CROP_PAD_BLOCKS)
         sy, sx = H / w_small.shape[0], W / w_small.shape[1]          # k, or about k for a window
         ys = slice(int(math.floor(rows.start * sy)), min(int(math.ceil(rows.stop * sy)), H))
         xs = slice(int(math.floor(cols.start * sx)), min(int(math.ceil(cols.stop * sx)), W))
-        bg_in, w_in, norm_in = bg[ys, xs], w[ys, xs], norm[ys, xs]
+        headroom = cv2.GaussianBlur(cv2.subtract(255, black), (0, 0), params.bg_blur_px)
+        veil = cv2.max(_upsampled_crop(headroom, size=(W, H), rows=rows, cols=cols, ys=ys, xs=xs), params.veil_floor)
+        bg_in = bg[ys, xs]
+        norm_in = cv2.max(cv2.min(bg_in, veil), cv2.convertScaleAbs(bg_in, alpha=1.0 / params.veil_max_gain))
+        # not blurred further: a blur would carry the open gate of a bright sky down over the far markers at
+        # the horizon, which the erosion in the black level has kept out
+        w_in = _upsampled_crop(w_small, size=(W, H), rows=rows, cols=cols, ys=ys, xs=xs)
         open_ = w_in > 0.0
         bg_in[open_] = np.rint(bg_in[open_] * (1.0 - w_in[open_]) + norm_in[open_] * w_in[open_]).astype(np.uint8)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
     return h, cn8, v, bg
+
+
+def _upsampled_crop(small: np.ndarray, *, size: tuple[int, int], rows: slice, cols: slice, ys: slice,
+                    xs: slice) -> np.ndarray:
+    """``cv2.resize(small, size, INTER_LINEAR)[ys, xs]``, the crop ``ys, xs`` of the upsampled image, where
+    ``rows, cols`` are the blocks of ``small`` that cover it.
+
+    Where the size is a whole multiple k of ``small``'s, only the blocks are upsampled: output pixel x samples
+    the source at (x + 1/2) / k - 1/2, which a crop shifts by whole source pixels (the same interpolation
+    weights), so the values are the same except within half a block of a crop edge inside the image, where the
+    crop's own border is clamped; the veil blend reads only pixels with a non-zero weight, which
+    :data:`VEIL_CROP_PAD_BLOCKS` keeps a block further in. Otherwise (a window of another size) the whole
+    image is upsampled and cropped."""
+    W, H = size
+    ny, nx = small.shape[:2]
+    if W % nx or H % ny or (W // nx) != (H // ny):
+        return cv2.resize(small, size, interpolation=cv2.INTER_LINEAR)[ys, xs]
+    k = W // nx
+    part = cv2.resize(small[rows, cols], ((cols.stop - cols.start) * k, (rows.stop - rows.start) * k),
+                      interpolation=cv2.INTER_LINEAR)
+    y0, x0 = rows.start * k, cols.start * k
+    return part[ys.start - y0:ys.stop - y0, xs.start - x0:xs.stop - x0]
 
 
 def _hue_mask(hsv: np.ndarray, rng_: ColorRange) -> np.ndarray:
