@@ -54,8 +54,8 @@ class _Captured:
     """A camera frame with what vision processes it with, as they were at its capture tick."""
 
     frame: CameraFrame | None                   # None where a camera fault dropped it
-    euler_rad: tuple[float, float, float] | None  # measured roll, pitch, yaw against the runway at capture, rad
-                                                # (None on truth navigation: no sensors)
+    R_body_to_runway: np.ndarray | None         # measured attitude at capture (the orientation sensor's roll,
+                                                # pitch and yaw; None on truth navigation: no sensors)
     nav_before: NavEstimate | None = None       # the estimate before the capture tick's update (vision's hint)
     nav_after: NavEstimate | None = None        # the estimate after it (drawn on the video frame)
 
@@ -278,7 +278,9 @@ class Simulation:
                 if self.vision_nav:
                     nav, seen = self._vision_navigation(state=state, camera_tick=camera_tick, tick=tick, lap=lap)
                 else:
-                    seen = (_Captured(frame=self._finish_frame(state), euler_rad=None), None) if camera_tick else None
+                    seen = None
+                    if camera_tick:
+                        seen = (_Captured(frame=self._finish_frame(state), R_body_to_runway=None), None)
                     nav = nav_block.update(state)
                     lap("navigation")
                 self._nav = nav
@@ -343,7 +345,8 @@ class Simulation:
         if camera_tick:
             imu = self._imu
             captured = _Captured(frame=self._finish_frame(state), nav_before=nav_before,
-                                 euler_rad=(imu.roll_rad, imu.pitch_rad, imu.yaw_runway_rad))
+                                 R_body_to_runway=R_body_to_level(roll_rad=imu.roll_rad, pitch_rad=imu.pitch_rad,
+                                                                  yaw_rad=imu.yaw_runway_rad))
             lap("camera")
             if not self.pipelined:
                 seen = self._see(captured)
@@ -371,7 +374,7 @@ class Simulation:
         if frame is None or frame.t_s <= self._last_frame_t_s:
             return captured, None   # a stale (frozen) frame carries no new information: never re-apply its fix
         self._last_frame_t_s = frame.t_s
-        result = self.vision.process(frame, euler_rad=captured.euler_rad, nav=captured.nav_before)
+        result = self.vision.process(frame, R_body_to_runway=captured.R_body_to_runway, nav=captured.nav_before)
         return captured, result
 
     def _log(self, row: dict | None, *, seen, camera_tick: bool) -> None:
@@ -409,11 +412,9 @@ class Simulation:
             return
         (captured, result), frame = seen, seen[0].frame
         if result is not None:
-            euler = captured.euler_rad
             self._vision_result = result
             self.telemetry.on_detections(t_s=frame.t_s, detections=result.detections,
-                                         R_body_to_runway=R_body_to_level(roll_rad=euler[0], pitch_rad=euler[1],
-                                                                          yaw_rad=euler[2]))
+                                         R_body_to_runway=captured.R_body_to_runway)
         if self.video is not None:
             self._overlay_nav = self._nav if captured.nav_after is None else captured.nav_after
             self.video.write(frame)

@@ -7,6 +7,7 @@ import pytest
 from guidance.autoland import COND_NAV_UNHEALTHY, AutolandGuidance, Phase
 from guidance.params import GuidanceParams
 from sim.camera.approach import approach_state
+from sim.frames import R_body_to_level
 from sim.messages import NavEstimate, frozen_array
 from sim.scenario import load_scenario
 from vision.block import VisionBlock
@@ -148,7 +149,8 @@ def test_a_frame_is_not_searched_only_when_a_tight_estimate_puts_every_marker_ou
     monkeypatch.setattr(block_module, "detect_markers", lambda image, *, hint, t_s: calls.append(hint) or [])
     block = VisionBlock(camera=cam, layout=layout, attitude_noise_sigma_rad=np.array([0.002, 0.002, 0.005]))
     nav = _nav(t_s=40.0, x_m=x_m, h_m=h_m, t_last_fix_s=t_last_fix_s, sigma_m=sigma_m)
-    result = block.process(_BlackFrame(cam), euler_rad=np.array([0.0, -0.02, 0.0]), nav=nav)
+    attitude = R_body_to_level(roll_rad=0.0, pitch_rad=-0.02, yaw_rad=0.0)
+    result = block.process(_BlackFrame(cam), R_body_to_runway=attitude, nav=nav)
     assert result.searched is searched and result.detections == () and result.fix is None
     assert (len(calls) > 0) is searched
 

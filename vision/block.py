@@ -17,7 +17,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sim.frames import R_body_to_level
 from sim.messages import CameraFrame, MarkerDetection, NavEstimate, PoseFix, frozen_array
 from vision.camera_model import PinholeCamera
 from vision.detector import DetectionHint, PredictedMarker, detect_markers
@@ -93,11 +92,9 @@ class VisionBlock:
         return DetectionHint(predicted=predicted, search_margin_px=margin, camera=self.camera,
                              R_body_to_runway=R_body_to_runway)
 
-    def process(self, frame: CameraFrame, *, euler_rad: np.ndarray, nav: NavEstimate | None) -> VisionResult:
-        """Detections and fix of one frame; ``euler_rad`` is the measured (roll, pitch, yaw vs the runway), never
-        the truth."""
-        euler_rad = np.asarray(euler_rad, dtype=float)
-        R_body_to_runway = R_body_to_level(roll_rad=euler_rad[0], pitch_rad=euler_rad[1], yaw_rad=euler_rad[2])
+    def process(self, frame: CameraFrame, *, R_body_to_runway: np.ndarray, nav: NavEstimate | None) -> VisionResult:
+        """Detections and fix of one frame; ``R_body_to_runway`` is the measured attitude at the frame's capture
+        (from the orientation sensor's roll, pitch and yaw), never the truth."""
         # Every search, windowed or not, tests each blob against the shape of a ground disc seen at its pixel
         # with the measured attitude (and, in a predicted window, against the predicted size): a fragment of a
         # marker (a washed-out or cut one) has a biased centre.
