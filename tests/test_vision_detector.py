@@ -45,6 +45,44 @@ def test_noise_specks_in_dark_shadows_are_not_markers():
     assert sum(n) <= 1, n
 
 
+
+def test_noise_specks_on_coloured_terrain_are_not_markers():
+    """Dim approach frames without markers (the generator's terrain is often olive or dry grass): the chroma
+    feature's noise there exceeds the frame's, and the ring-contrast test also needs 4 x the noise measured around
+    each blob (``BlobParams.local_noise_margin_px``)."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    with_local, without = MarkerDetector(), MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, local_noise_margin_px=0)))
+    n, n_without = 0, 0
+    for seed in range(700, 720):
+        img = synth_photo(np.random.default_rng(seed), condition="dim", scene="approach", range_m=200.0,
+                          with_markers=False).image_rgb
+        n += len(with_local.detect(img))
+        n_without += len(without.detect(img))
+    # measured: 7 (48 without the surround's noise, 31 of them in one frame)
+    assert n <= 9 and n_without >= 30, (n, n_without)
+
+
+def test_local_chroma_noise_recovers_gaussian_noise_outside_the_blob():
+    """sigma from a quantile of |differences| outside the excluded blob: Gaussian noise of 6 levels is recovered
+    within 5 % from the lower quartile and from the median, with the blob's own pixels left out."""
+    from vision.detector import local_chroma_noise_dn, quantile_dn
+    rng = np.random.default_rng(9)
+    x = np.clip(np.round(rng.normal(100.0, 6.0, (60, 80))), 0, 255).astype(np.uint8)
+    excl = np.zeros_like(x)
+    blob = x.copy()
+    blob[20:40, 30:50] = rng.choice([0, 255], size=(20, 20))      # a blob of wild values, excluded with its edge
+    for q in (0.25, 0.5):
+        assert local_chroma_noise_dn(x, exclude=excl, lag_px=1, quantile=q) == pytest.approx(6.0, rel=0.05)
+    excl[18:42, 28:52] = 255
+    for q in (0.25, 0.5):
+        assert local_chroma_noise_dn(blob, exclude=excl, lag_px=1, quantile=q) == pytest.approx(6.0, rel=0.05)
+    assert np.isnan(local_chroma_noise_dn(x, exclude=np.full_like(x, 255), lag_px=1, quantile=0.25))
+    assert quantile_dn(np.array([[3, 3, 3, 3]], np.uint8), 0.5) == pytest.approx(3.0)
+    assert quantile_dn(np.array([[0, 1, 2, 3]], np.uint8), 0.25) == pytest.approx(0.5)   # uniform on [-0.5, 3.5)
+
 def test_blob_beats_paper_pipeline(scores):
     blob = np.mean([scores["blob"].accuracy_pct(c) for c in COLORS])
     paper = np.mean([scores["paper"].accuracy_pct(c) for c in COLORS])

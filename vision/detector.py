@@ -42,6 +42,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.special import ndtri
 
 from sim.messages import MarkerDetection
 
@@ -145,6 +146,16 @@ class BlobParams:
                                     # amplifies the quantisation and JPEG chroma errors of a few levels (the
                                     # low-exposure false positives: 3-11 levels; markers' raw chroma 22 and up
                                     # at the 1st percentile, bar slivers of occluded markers)
+    local_noise_margin_px: int = 16  # ... and at least contrast_noise_k times the chroma noise measured around the
+                                    # blob (px; within this many pixels of its box, outside the blob and its ring;
+                                    # 0: off; range 0-64): the feature's noise depends on the surface's
+                                    # own colour (max - min of three noisy channels is compressed near gray), so over
+                                    # coloured terrain it exceeds the frame's (dim olive grass: 9.4-10.5 against 6.3,
+                                    # 19 yellow specks in one approach image of bench_detector --seed 1)
+    local_noise_quantile: float = 0.25  # ... read off this quantile of the surround's |differences| (0-1): a lower
+                                    # one reads its quieter part (renderer noise condition, 188 m: a green marker
+                                    # 10 px from the yellow one, noise 10.5 from the median, 8.9 from the lower
+                                    # quartile, its contrast between 4x each)
     border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
                                     # so they are rejected (counted in MarkerDetector.last_rejected_border)
 
@@ -369,12 +380,14 @@ class FeatureParams:
 U8_LEVELS = 256   # values of an 8-bit channel (and of the absolute difference of two)
 
 
-def median_dn(values: np.ndarray) -> float:
-    """``np.median`` of a uint8 array, exactly, read off its cumulative histogram (the mean of the two middle
-    values for an even count, as np.median takes it)."""
-    counts = np.cumsum(cv2.calcHist([np.ascontiguousarray(values)], [0], None, [U8_LEVELS],
+def median_dn(values: np.ndarray, *, mask: np.ndarray | None = None) -> float:
+    """``np.median`` of a uint8 array (of its pixels where ``mask`` is non-zero), exactly, read off its cumulative
+    histogram (the mean of the two middle values for an even count, as np.median takes it); nan if none."""
+    counts = np.cumsum(cv2.calcHist([np.ascontiguousarray(values)], [0], mask, [U8_LEVELS],
                                     [0, U8_LEVELS]).ravel().astype(np.int64))
     n = int(counts[-1])
+    if n == 0:
+        return float("nan")
     upper = int(np.searchsorted(counts, n // 2, side="right"))   # the (n // 2)-th smallest, from 0
     if n % 2:
         return float(upper)
@@ -392,6 +405,39 @@ def median_abs_difference_dn(values: np.ndarray, *, lag_px: int) -> float:
         raise ValueError(f"median_abs_difference_dn: expected a uint8 array, got {values.dtype}")
     v = np.ascontiguousarray(values)
     return median_dn(cv2.absdiff(v[:, lag_px:], v[:, :-lag_px]))
+
+
+def quantile_dn(values: np.ndarray, q: float, *, mask: np.ndarray | None = None) -> float:
+    """The ``q`` quantile of a uint8 array (of its pixels where ``mask`` is non-zero), each level spread evenly
+    over [level - 0.5, level + 0.5) so that the quantile is continuous in the data; nan if no pixel."""
+    hist = cv2.calcHist([np.ascontiguousarray(values)], [0], mask, [U8_LEVELS], [0, U8_LEVELS]).ravel()
+    counts = np.cumsum(hist.astype(np.float64))
+    n = counts[-1]
+    if n == 0:
+        return float("nan")
+    target = q * n
+    level = int(np.searchsorted(counts, target, side="right"))
+    level = min(level, U8_LEVELS - 1)
+    below = counts[level - 1] if level > 0 else 0.0
+    return level - 0.5 + (target - below) / max(float(hist[level]), 1.0)
+
+
+def local_chroma_noise_dn(chroma: np.ndarray, *, exclude: np.ndarray, lag_px: int, quantile: float) -> float:
+    """The chroma feature's noise in a crop, from the ``quantile`` of the absolute horizontal differences
+    ``lag_px`` apart over the pixel pairs that both lie outside ``exclude`` (non-zero where a blob and its
+    edge are; same shape as ``chroma``); nan if none.
+
+        sigma = Q_q(|c(x + lag) - c(x)|) / (sqrt 2 * z_q),   z_q = Phi^-1((1 + q) / 2)
+
+    (the difference of two samples has standard deviation sqrt 2 sigma, and the q quantile of a zero-mean
+    normal's absolute value is z_q of it).  A low quantile reads the quieter part of the surround: a marker at
+    the runway edge has grass on one side, whose texture is not the noise that could have made the blob."""
+    if chroma.shape[1] <= lag_px:
+        return float("nan")
+    c = np.ascontiguousarray(chroma)
+    keep = cv2.compare(cv2.bitwise_or(exclude[:, lag_px:], exclude[:, :-lag_px]), 0, cv2.CMP_EQ)
+    z = float(ndtri(0.5 * (1.0 + quantile)))
+    return float(quantile_dn(cv2.absdiff(c[:, lag_px:], c[:, :-lag_px]), quantile, mask=keep) / (math.sqrt(2.0) * z))
 
 
 def noise_sigma_dn(img: np.ndarray, params: "FeatureParams") -> float:
@@ -522,7 +568,7 @@ def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     if bw > 1 or bh > 1:
         img = cv2.blur(img, (bw, bh))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
-    h, s, v = cv2.split(hsv)
+    h, s, v = (cv2.extractChannel(hsv, k) for k in range(3))     # cv2.split: 2.5-4x the time here
     chroma = cv2.multiply(s, v, scale=1.0 / 255.0)
     H, W = v.shape
     k = params.bg_downsample
@@ -796,7 +842,8 @@ class MarkerDetector:
             RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
             inner = np.zeros((RY1 - RY0, RX1 - RX0), np.uint8)
             inner[by - RY0:by - RY0 + bh, bx - RX0:bx - RX0 + bw] = blob
-            ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
+            near = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8))     # the blob and its ring
+            ring = near - inner
             s_roi = sat[RY0:RY1, RX0:RX1]
             s_in = cv2.mean(s_roi, mask=inner)[0]
             s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
@@ -810,6 +857,16 @@ class MarkerDetector:
             if contrast < min_contrast:
                 reject("contrast")
                 return False
+            M = bp.local_noise_margin_px
+            if M > 0:
+                LX0, LY0, LX1, LY1 = max(bx - M, 0), max(by - M, 0), min(bx + bw + M, w), min(by + bh + M, h)
+                excl = np.zeros((LY1 - LY0, LX1 - LX0), np.uint8)
+                excl[RY0 - LY0:RY1 - LY0, RX0 - LX0:RX1 - LX0] = near
+                local_noise = local_chroma_noise_dn(sat[LY0:LY1, LX0:LX1], exclude=excl, lag_px=blur_px[0] + 1,
+                                                    quantile=bp.local_noise_quantile)
+                if contrast < bp.contrast_noise_k * local_noise:      # nan (no surround) passes
+                    reject("local_noise")
+                    return False
             if grown:
                 mc = min_channel(img[RY0:RY1, RX0:RX1])
                 if cv2.mean(mc, mask=ring)[0] - cv2.mean(mc, mask=inner)[0] < hp.min_darkening_dn:
@@ -874,7 +931,8 @@ class MarkerDetector:
     def _test_contours(mask: np.ndarray, *, origin: tuple[int, int], test, color: str, reject) -> None:
         """``test`` each outer contour of ``mask`` (a crop of the region at ``origin``) as a ``color`` blob."""
         for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
-            test(cnt, mask=mask, origin=origin, color=color, reject=reject)
+            if len(cnt) >= 3:                    # 1-2 pixel specks: below any marker size (most contours)
+                test(cnt, mask=mask, origin=origin, color=color, reject=reject)
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
                           radius_px: float | None, a_size: float) -> str:
