@@ -292,3 +292,26 @@ def test_camera_schedule_switches_conditions_on_height():
         pipe = renderer.pipeline
         assert pipe.conditions_at(p_cam_runway_m=np.array([-200.0, 0.0, -25.0]), t_s=3.0) == ("noise",)
         assert pipe.conditions_at(p_cam_runway_m=np.array([-50.0, 0.0, -8.0]), t_s=9.0) == ("noise", "glare")
+
+
+def test_camera_consecutive_gains_are_one_product_of_the_conditions(rig):
+    """dim, then both exposures and both gradients (applied as one product in one pass): the same codes as
+    each condition applied in turn in float64 and encoded by the exact curve, within one level."""
+    scenario, renderer, _, base = rig
+    im, pipe = scenario.imaging, renderer.pipeline
+    conds = ("dim", "high_exposure", "dark_gradient", "low_exposure", "light_gradient")
+    out = apply(renderer, base, conds)
+    lin = srgb_decode_lut()[base.image_rgb].astype(np.float64)
+    f, d = im.dim_light_fraction, im.dim_desaturation
+    w = np.array([0.2126, 0.7152, 0.0722])
+    lin = lin @ (f * ((1.0 - d) * np.eye(3) + d * np.outer(np.ones(3), w))).T
+    lin *= 2.0 ** im.high_exposure_ev
+    lin *= pipe.gradient_map(im.dark_gradient_ev)
+    lin *= 2.0 ** im.low_exposure_ev
+    lin *= pipe.gradient_map(im.light_gradient_ev)
+    c = np.clip(lin, 0.0, 1.0)
+    exact = np.round(255.0 * np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055))
+    diff = out.astype(np.float64) - exact
+    assert np.abs(diff).max() <= 1.0
+    assert np.count_nonzero(diff) / diff.size < 0.01
+    assert len(pipe._gain_maps) >= 1                   # the product was formed (and is kept for the next frame)

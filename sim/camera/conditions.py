@@ -37,7 +37,8 @@ motion_blur               average of the image warped to the camera poses during
                           L + 1 remaps; rows that move less than MIN_BLUR_PX stay sharp
 noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
                           independently to every pixel and channel of the encoded image
-                          (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped
+                          (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped;
+                          drawn as 16-bit integers, the centres of 65536 equal bins of [-a, a)
 occlusion                 real geometry (boxes) in the scene, see sim/camera/scene.py
 ========================  ===================================================================
 """
@@ -64,6 +65,8 @@ FLARE_GRID_PX = 4            # ghosts computed every 4 px (soft-edged discs and 
 MOTION_GRID_PX = 8           # warp maps computed every 8 px (smooth except at the horizon, where both agree)
 MOTION_GRID_PAD_CELLS = 1    # the warp grid reaches one cell past the image: its interpolation never clamps
 HALO_REACH = 4.0             # flare halo computed out to 4 radii (exp(-16): 1e-7 of its peak)
+NOISE_LEVELS = 1 << 16       # uniform noise drawn as this many equal bins across [-a, a)
+MULTIPLICATIVE = frozenset({"high_exposure", "low_exposure", "dark_gradient", "light_gradient"})   # gains on linear light
 MIN_BLUR_PX = 0.25           # below this much image motion the frame is left sharp
 
 FLARE_PALETTES = {
@@ -193,6 +196,7 @@ class ImagingPipeline:
         self._decode16 = srgb_decode_lut16()
         self._luts: dict[float, np.ndarray] = {}
         self._gradients: dict[float, np.ndarray] = {}
+        self._gain_maps: dict[tuple[float, tuple[float, ...]], np.ndarray] = {}
         self._buffers: dict[str, np.ndarray] = {}      # work arrays and grids kept between frames
         self._K_inv = camera.K_inv
         h, w = camera.height_px, camera.width_px
@@ -226,9 +230,21 @@ class ImagingPipeline:
                              f"render at the camera's resolution")
         img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
         im = self.imaging
+        # consecutive gains on the linear image (exposures, gradients) wait here and are applied as one
+        # product, in one pass, before the next other condition (a pass over the float32 frame each: 0.3-0.4 ms)
+        gain, maps = 1.0, []
         for cond in conditions:
             if cond == "normal":
                 continue
+            if lin is not None and cond in MULTIPLICATIVE:
+                if cond in ("high_exposure", "low_exposure"):
+                    gain *= 2.0 ** (im.high_exposure_ev if cond == "high_exposure" else im.low_exposure_ev)
+                else:
+                    maps.append(im.dark_gradient_ev if cond == "dark_gradient" else im.light_gradient_ev)
+                continue
+            if lin is not None and (gain != 1.0 or maps):
+                lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
+                gain, maps = 1.0, []
             if cond == "motion_blur" and lin is None and levels is None:
                 # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
                 if state is not None:
@@ -270,7 +286,22 @@ class ImagingPipeline:
                     lin = self._motion_blur(lin, state=state)
             else:
                 raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
+        if lin is not None and (gain != 1.0 or maps):
+            lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
         return self._encoded(img, lin=lin, levels=levels)
+
+    def _apply_gains(self, lin: np.ndarray, *, gain: float, gradient_evs: tuple[float, ...]) -> np.ndarray:
+        """lin *= gain * prod(gradient_map(ev)), in place, the product kept per (gain, evs)."""
+        if not gradient_evs:
+            lin *= np.float32(gain)
+            return lin
+        key = (gain, gradient_evs)
+        if key not in self._gain_maps:
+            m = np.full(self.shape, gain, dtype=np.float64)
+            for ev in gradient_evs:
+                m *= self._gradient(ev)
+            self._gain_maps[key] = m.astype(np.float32)
+        return cv2.multiply(lin, self._gain_maps[key], dst=lin)
 
     # --- conditions ----------------------------------------------------------------------------
 
@@ -640,8 +671,8 @@ class ImagingPipeline:
         a = self.imaging.noise_amplitude_dn
         if a <= 0.0:
             return img
-        buf = self._buffer("noise", channels=3)
-        self.rng.random(out=buf, dtype=np.float32)
-        buf *= np.float32(2.0 * a)
-        buf -= np.float32(a)
-        return cv2.add(img, buf, dtype=cv2.CV_8U)
+        # U(-a, a) as 16-bit integers k: the centre of bin k of 65536 across [-a, a), so a step of 2a / 65536 DN
+        # (numpy draws them in half the time of float32 uniforms); added and rounded to 8 bits in one pass
+        k = self.rng.integers(0, NOISE_LEVELS, size=img.shape, dtype=np.uint16)
+        step = 2.0 * a / NOISE_LEVELS
+        return cv2.addWeighted(k, step, img, 1.0, -a + 0.5 * step, dtype=cv2.CV_8U)
