@@ -53,8 +53,10 @@ def test_noise_specks_on_coloured_terrain_are_not_markers():
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
-    with_local, without = MarkerDetector(), MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, local_noise_margin_px=0)))
+    def detector(**blob):            # the size floor off in both: it removes specks of its own
+        return MarkerDetector(params=dataclasses.replace(
+            DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, min_semi_major_px=0.0, **blob)))
+    with_local, without = detector(), detector(local_noise_margin_px=0)
     n, n_without = 0, 0
     for seed in range(700, 720):
         img = synth_photo(np.random.default_rng(seed), condition="dim", scene="approach", range_m=200.0,
@@ -310,3 +312,23 @@ def test_upsampled_crop_is_the_crop_of_the_whole_upsampling(dtype):
     rows, cols, ys, xs = slice(2, 6), slice(3, 9), slice(16, 50), slice(25, 75)
     assert np.array_equal(_upsampled_crop(odd, size=(100, 97), rows=rows, cols=cols, ys=ys, xs=xs),
                           cv2.resize(odd, (100, 97), interpolation=cv2.INTER_LINEAR)[ys, xs])
+
+
+def test_specks_under_the_size_floor_need_a_predicted_position():
+    """A saturated blue disc 3 px across on gray (moment semi-major 2.3 px, found before the floor): below
+    ``BlobParams.min_semi_major_px`` without a hint (a speck), found with a predicted position; a flat far-marker
+    ellipse drawn 11 x 3 px is found without one."""
+    import cv2
+
+    def frame(axes):
+        img = np.full((120, 160, 3), 110, np.uint8)
+        cv2.ellipse(img, (80, 60), axes, 0, 0, 360, (20, 40, 200), thickness=-1, lineType=cv2.LINE_AA)
+        return img
+
+    speck, flat = frame((1, 1)), frame((5, 1))
+    assert detect_markers(speck) == []
+    hint = DetectionHint(predicted=(PredictedMarker(color="blue", u_px=80.5, v_px=60.5, radius_px=2.5),))
+    found = detect_markers(speck, hint=hint)
+    assert len(found) == 1 and found[0].color == "blue" and found[0].radius_px < 2.5
+    far = detect_markers(flat)
+    assert len(far) == 1 and far[0].color == "blue" and far[0].radius_px >= 2.5

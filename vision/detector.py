@@ -131,6 +131,12 @@ class BlobParams:
                                     # and half disc pi/4, rectangle 1 (contour rect grown by one pixel)
     min_rect_minor_px: float = 4.0  # ... tested only where the semi-minor axis has this many pixels (small
                                     # pixelised ellipses are boxy; at 100 m a 5 m marker is 25 x 4 px)
+    min_semi_major_px: float = 2.5  # px, range 0-10: without a hint (a plain photograph) a blob needs this
+                                    # semi-major axis; below it a marker's shape cannot be told from a noise speck's
+                                    # (bench_detector paper sets, seeds 0 and 1: 4 of the 20 false positives were
+                                    # specks of 1.7-2.2 px in dark frames, and no marker found was under 2.9 px).
+                                    # With the camera and attitude the expected ground-disc shape tests such blobs
+                                    # instead (a far marker is flat, a speck round), so acquisition keeps its range
     ring_px: int = 3                # width of the ring around a blob for the contrast test
     min_sat_contrast: float = 20.0  # mean chroma (0-255) inside minus mean chroma of the ring, at least ...
     contrast_noise_k: float = 4.0   # ... and at least this many times the chroma feature's own noise (robust, see
@@ -811,6 +817,9 @@ class MarkerDetector:
                 return False
             if b / a < bp.min_axis_ratio:
                 reject("axis_ratio")
+                return False
+            if a < bp.min_semi_major_px and camera is None and region.radius_px(color) is None:
+                reject("speck")
                 return False
             if b >= bp.min_rect_minor_px:
                 (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
