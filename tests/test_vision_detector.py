@@ -52,9 +52,15 @@ def test_noise_specks_on_coloured_terrain_are_not_markers():
     each blob (``BlobParams.local_noise_margin_px``)."""
     import dataclasses
 
-    from vision.detector import DetectorParams, MarkerDetector
+    from vision.detector import ColorThresholds, DetectorParams, MarkerDetector
+    # the yellow floor at 68 (the committed file's until the ninth session's calibration chose 56): there the
+    # olive grass's noise leaves specks in the yellow range that the lower floor merges into blobs the shape
+    # tests reject (12 false detections without the surround's noise at 56, 47 at 68, 7 with it at either)
+    th = ColorThresholds.load()
+    th = dataclasses.replace(th, blob={**th.blob, "yellow": dataclasses.replace(th.blob["yellow"], sat_min=68)})
+
     def detector(**blob):            # the size floor off in both: it removes specks of its own
-        return MarkerDetector(params=dataclasses.replace(
+        return MarkerDetector(thresholds=th, params=dataclasses.replace(
             DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, min_semi_major_px=0.0, **blob)))
     with_local, without = detector(), detector(local_noise_margin_px=0)
     n, n_without = 0, 0
@@ -243,7 +249,10 @@ def test_veil_gate_leaves_unveiled_features_bit_identical_and_restores_veiled_ch
     lift = black_level_blocks(clear, fp)[1].astype(float)
     assert lift.max() - np.median(lift) < fp.veil_lift_lo_dn           # the clear frame is below the gate
     assert np.array_equal(color_features(clear, fp), color_features(clear, never))
-    sat_min = {c: r.sat_min for c, r in ColorThresholds.load().blob.items()}
+    # the frames' veil was set against the floors committed until the ninth session (red 44, blue 56); the
+    # calibrated floors since (36 / 40) lie below both sides' medians, so they are not what the test is about
+    sat_min = {"red": 44, "blue": 56}
+    assert all(r.sat_min <= sat_min[c] for c, r in ColorThresholds.load().blob.items() if c in sat_min)
     before, after = color_features(veiled, never)[..., 1], color_features(veiled, fp)[..., 1]
     for color, core in cores.items():
         assert np.median(before[core]) < sat_min[color] <= np.median(after[core]), color

@@ -1,8 +1,9 @@
-"""Calibrate the colour thresholds of both detector pipelines from sampled pixels.
+"""Calibrate the colour thresholds of both detector pipelines from sampled pixels and scored detections.
 
 Run from the repository root::
 
-    python -m vision.calibrate            # writes vision/color_thresholds.json
+    python -m vision.calibrate            # writes vision/color_thresholds.json (about 3 min)
+    python -m vision.calibrate --check    # writes nothing; exit 1 if the committed file is not reproduced
 
 Procedure (reproducible: fixed seeds, printed summary):
 
@@ -25,15 +26,43 @@ Procedure (reproducible: fixed seeds, printed summary):
    per colour, and background pixels (outside all dilated marker masks:
    floor, stains, white lines, shadows, glare, flare ghosts, occluders, sky,
    grass).
-3. Blob pipeline, per colour, in its (H, C, V) features (hue 0-255, chroma
-   normalised by the local brightness, value; see
-   ``vision.detector.color_features``):
-   hue range = circular 2-98 percentiles of the colour's marker pixels
-   with S >= 60, overlaps between neighbouring colours split at their
-   midpoint; then the (sat_min, val_min) pair (sat_min applies to the normalised chroma) with the highest marker
-   pixel recall subject to a background acceptance rate <= ``MAX_BG_RATE``
-   (cumulative 2-D histograms make this an exhaustive search).
-4. Paper pipeline, per colour, in the HSV of the normalised-RGB image: the
+3. Blob pipeline, hue, per colour, in its (H, C, V) features (hue 0-255,
+   chroma normalised by the local brightness, value; see
+   ``vision.detector.color_features``): hue range = circular 2-98
+   percentiles of the colour's marker pixels with S >= 60 (both sources with
+   equal weight), overlaps between neighbouring colours split at their
+   midpoint.
+   The pixel criterion for the floors is computed and recorded
+   (``pixel_criterion``: the (chroma, V) pair with the highest worst-source
+   marker-pixel recall whose background acceptance rate is <= ``max_bg_rate``,
+   an exhaustive search on cumulative 2-D histograms) but not used: a pixel
+   rate cannot see what the detector's shape, border and contrast tests do
+   to a blob, and its floors lost markers (blue 94 found 27 fewer of the
+   bench's 300 paper-geometry images than 40; see vision/README.md).
+4. Blob pipeline, chroma floor, per colour, from detections: the detector
+   (``vision.detector.MarkerDetector`` with its default parameters, V floor
+   0) runs on every calibration image with each colour's chroma floor at
+   each value of ``chroma_grid``; each source's recall curve (markers found /
+   markers required, ``vision.evaluate``) is smoothed by a moving mean over
+   ``recall_smoothing`` grid steps, and its plateau is the run of grid
+   values around its maximum within ``recall_tolerance`` of it.  The floor
+   is the middle of the range that lies on every source's plateau:
+
+       plateau_s = [a_s, b_s], the run around argmax R_s with R_s(g) >= max R_s - tol
+       sat_min = (max_s a_s + min_s b_s) // 2
+
+   Below a plateau blobs merge with their surroundings, above it markers
+   fragment and fade; both edges move with what the calibration images
+   under-sample (far markers under glare have less chroma, moving the upper
+   edge down), so the floor keeps the largest margin to both.  Taking the
+   highest floor on the plateaus instead (fewest chance blobs) put green at
+   36, at the edge of the renderer's plateau, and lost the detection range
+   under glare (5 m markers 80 -> 20 m) and 40 % occlusion (vision/README.md).
+   False detections are not scored: 412 images give 0-15 per colour and
+   floor, too few to rank floors by.  One detector pass scores all four
+   colours at one floor: each colour's masks, growth and tests read only its
+   own range.
+5. Paper pipeline, per colour, in the HSV of the normalised-RGB image: the
    2.5-97.5 percentile box of the colour's marker pixels in H, S and V (the paper
    "picked up the hue, saturation and value of each color in many lighting
    conditions"), ignoring marker pixels with S < 0.15 (gray or clipped white,
@@ -50,7 +79,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vision.detector import COLORS, DEFAULT_THRESHOLDS_PATH, color_features, normalized_rgb
+from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, ColorRange, ColorThresholds, MarkerDetector,
+                             PaperColorRange, color_features, normalized_rgb)
 
 
 @dataclass(frozen=True)
@@ -69,6 +99,9 @@ class CalibrationParams:
     render_flare_frames: int = 2    # per scenario and occlusion state
     render_occlusions: tuple[float | None, ...] = (None, 0.4)   # None: the scenario file's own occlusion
     conditions_dir: str = "scenarios/conditions"
+    chroma_grid: tuple[int, ...] = tuple(range(8, 113, 4))   # chroma floors tried (0-255 scale of the features)
+    recall_tolerance: float = 0.02  # fraction of required markers, range 0-0.1: the recall curve's plateau
+    recall_smoothing: int = 3       # grid steps of the moving mean of the recall curve, odd, range 1-7
 
 
 def _load_synth():
@@ -83,11 +116,12 @@ def _load_synth():
     return photo_synth
 
 
-def sample_pixels(params: CalibrationParams) -> tuple[dict, dict]:
+def sample_pixels(params: CalibrationParams, *, keep: list | None = None) -> tuple[dict, dict]:
     """Samples of marker pixels per colour and of background pixels.
 
     Each is a dict with ``rgb`` (N, 3) uint8 and ``feat`` (N, 3) uint8, the
-    blob pipeline's (H, C, V) features computed on the whole image.
+    blob pipeline's (H, C, V) features computed on the whole image.  ``keep``,
+    if given, receives each image and its ground truth as ``(image, truths)``.
     """
     ps = _load_synth()
     rng = np.random.default_rng(params.seed)
@@ -101,6 +135,8 @@ def sample_pixels(params: CalibrationParams) -> tuple[dict, dict]:
     for job in jobs:
         photo = ps.synth_photo(rng, **job)
         img = photo.image_rgb
+        if keep is not None:
+            keep.append((img, photo.markers))
         both = np.concatenate([img, color_features(img)], axis=2)
         _sample_truths(both, photo.markers, marker=marker, bg=bg, rng=rng, params=params, occluded=photo.occluded)
     return {c: _split(np.concatenate(v)) for c, v in marker.items()}, _split(np.concatenate(bg))
@@ -130,8 +166,9 @@ def _split(a: np.ndarray) -> dict:
     return {"rgb": a[:, :3], "feat": a[:, 3:]}
 
 
-def sample_render_pixels(params: CalibrationParams) -> tuple[dict, dict]:
-    """Marker and background pixels of the project's renderer, every scenario in ``conditions_dir``."""
+def sample_render_pixels(params: CalibrationParams, *, keep: list | None = None) -> tuple[dict, dict]:
+    """Marker and background pixels of the project's renderer, every scenario in ``conditions_dir``
+    (``keep`` as in :func:`sample_pixels`)."""
     from sim.camera.renderer import CameraRenderer        # lazy: needs OpenGL
     from sim.regression import scenario_files
     from sim.scenario import load_scenario
@@ -153,9 +190,11 @@ def sample_render_pixels(params: CalibrationParams) -> tuple[dict, dict]:
                                        rng=rng) for _ in range(params.render_flare_frames)]
                 for st in states:
                     fr = r.render(st)
-                    img = fr.image_rgb
+                    img, truths = fr.image_rgb, frame_truths(sc, fr)
+                    if keep is not None:
+                        keep.append((img, truths))
                     both = np.concatenate([img, color_features(img)], axis=2)
-                    _sample_truths(both, frame_truths(sc, fr), marker=marker, bg=bg, rng=rng, params=params,
+                    _sample_truths(both, truths, marker=marker, bg=bg, rng=rng, params=params,
                                    occluded=sc.imaging.occlusion > 0.0)
     return {c: _split(np.concatenate(v)) for c, v in marker.items()}, _split(np.concatenate(bg))
 
@@ -200,9 +239,8 @@ def _equal_mix(arrays: list[np.ndarray], rng: np.random.Generator) -> np.ndarray
     return np.concatenate([x[rng.choice(len(x), n, replace=False)] if len(x) > n else x for x in arrays])
 
 
-def calibrate_blob(sources: dict[str, tuple[dict, dict]], params: CalibrationParams) -> dict:
-    """Per colour: hue range from both sources (equal weight), then (chroma_min, V_min) for the best worst-source
-    marker-pixel recall with the background rate <= max_bg_rate in every source."""
+def blob_hue_ranges(sources: dict[str, tuple[dict, dict]], params: CalibrationParams) -> dict[str, tuple[int, int]]:
+    """Per colour: the integer hue range (lo, hi; lo > hi wraps through 0) from both sources, equal weight."""
     rng = np.random.default_rng(params.seed)
     hues = {}
     for color in COLORS:
@@ -212,10 +250,17 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], params: CalibrationPar
             per_src.append(mh[mh[:, 1] >= params.hue_sat_floor, 0].astype(float))
         hues[color] = list(_circular_range(_equal_mix(per_src, rng), 256.0, params.hue_pct))
     _split_overlaps(hues, 256.0)
+    return {c: (int(np.ceil(lo)) % 256, int(np.floor(hi)) % 256) for c, (lo, hi) in hues.items()}
+
+
+def pixel_criterion(sources: dict[str, tuple[dict, dict]], hues: dict[str, tuple[int, int]],
+                    params: CalibrationParams) -> dict:
+    """Per colour: the cumulative marker-pixel recall and background rate of every (chroma, V) floor inside the
+    colour's hue range, per source, and the pair with the best worst-source recall whose background rate is
+    <= max_bg_rate in every source (recorded as ``pixel_criterion``; the floors come from detections)."""
     out = {}
     for color in COLORS:
-        lo, hi = hues[color]
-        lo_i, hi_i = int(np.ceil(lo)) % 256, int(np.floor(hi)) % 256
+        lo_i, hi_i = hues[color]
 
         def cum(hsv):
             # cumulative counts N(C >= c, V >= v) of the pixels inside the hue range
@@ -232,10 +277,92 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], params: CalibrationPar
         ok = np.logical_and.reduce([f <= params.max_bg_rate for f in fprs.values()])
         score = np.where(ok, worst_rec, -1.0)
         s_min, v_min = np.unravel_index(int(np.argmax(score)), score.shape)
-        out[color] = dict(hue_lo=lo_i, hue_hi=hi_i, sat_min=int(s_min), val_min=int(v_min),
-                          pixel_recall={k: round(float(r[s_min, v_min]), 4) for k, r in recs.items()},
-                          background_rate={k: float(f"{f[s_min, v_min]:.3g}") for k, f in fprs.items()})
+        out[color] = dict(sat_min=int(s_min), val_min=int(v_min), recall=recs, background=fprs)
     return out
+
+
+def detection_curves(images: dict[str, list], hues: dict[str, tuple[int, int]], params: CalibrationParams,
+                     *, paper: dict[str, PaperColorRange]) -> dict:
+    """Per colour and source: markers found and false detections at each chroma floor of ``chroma_grid``.
+
+    ``images`` maps a source name to its ``(image, truths)`` pairs; returns
+    ``{color: {source: {"found": [...], "false": [...], "required": n}}}``.
+    """
+    from vision.evaluate import score_image
+    out = {c: {s: {"found": [], "false": [], "required": 0} for s in images} for c in COLORS}
+    for g in params.chroma_grid:
+        th = ColorThresholds(blob={c: ColorRange(hue_lo=lo, hue_hi=hi, sat_min=int(g), val_min=0)
+                                   for c, (lo, hi) in hues.items()}, paper=paper, source="calibration")
+        det = MarkerDetector(thresholds=th)
+        for src, pairs in images.items():
+            found, false, required = dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0)
+            for img, truths in pairs:
+                dets = det.detect(img)
+                for c in COLORS:
+                    s = score_image([d for d in dets if d.color == c], truths)
+                    false[c] += s.n_false_positives
+                    for t, f in zip(truths, s.found):
+                        if t.scored and t.color == c:
+                            required[c] += 1
+                            found[c] += int(f)
+            for c in COLORS:
+                out[c][src]["found"].append(found[c])
+                out[c][src]["false"].append(false[c])
+                out[c][src]["required"] = required[c]
+    return out
+
+
+def recall_plateau(recall: np.ndarray, grid: tuple[int, ...], *, tolerance: float, smoothing: int) -> dict:
+    """The plateau of a recall curve.
+
+    R = moving mean of ``recall`` (fraction per grid value) over ``smoothing`` steps, the ends replicated;
+    plateau = the run of grid values around argmax R with R >= max R - tolerance; returns
+    ``{"plateau": [lowest, highest], "best_recall": max R}``.
+    """
+    r = np.asarray(recall, dtype=float)
+    if r.shape != (len(grid),) or smoothing < 1 or smoothing % 2 == 0:
+        raise ValueError(f"recall needs one value per grid point ({len(grid)}) and an odd smoothing >= 1, "
+                         f"got {r.shape} and {smoothing}")
+    k = smoothing // 2
+    sm = np.convolve(np.pad(r, k, mode="edge"), np.ones(smoothing) / smoothing, mode="valid")
+    i = int(np.argmax(sm))
+    lo = hi = i
+    while lo > 0 and sm[lo - 1] >= sm[i] - tolerance:
+        lo -= 1
+    while hi < len(grid) - 1 and sm[hi + 1] >= sm[i] - tolerance:
+        hi += 1
+    return {"plateau": [int(grid[lo]), int(grid[hi])], "best_recall": round(float(sm[i]), 4)}
+
+
+def plateau_midpoint(plateaus: list[list[int]]) -> tuple[int, bool]:
+    """floor = (max of the lowest values + min of the highest values) // 2: the middle of the range on every
+    plateau; and whether that range is non-empty (if the plateaus do not overlap, the middle of the gap)."""
+    lo, hi = max(p[0] for p in plateaus), min(p[1] for p in plateaus)
+    return (lo + hi) // 2, lo <= hi
+
+
+def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list], params: CalibrationParams,
+                   *, paper: dict[str, PaperColorRange]) -> tuple[dict, dict]:
+    """Per colour: hue range from pixels, chroma floor from detections (the middle of the range on every source's
+    recall plateau, V floor 0); returns the ``blob`` section and the detection curves."""
+    hues = blob_hue_ranges(sources, params)
+    pix = pixel_criterion(sources, hues, params)
+    curves = detection_curves(images, hues, params, paper=paper)
+    out = {}
+    for color in COLORS:
+        plateaus = {src: recall_plateau(np.asarray(v["found"]) / max(v["required"], 1), params.chroma_grid,
+                                        tolerance=params.recall_tolerance, smoothing=params.recall_smoothing)
+                    for src, v in curves[color].items()}
+        g, overlap = plateau_midpoint([pk["plateau"] for pk in plateaus.values()])
+        if not overlap:
+            print(f"warning: {color}: the sources' recall plateaus {[pk['plateau'] for pk in plateaus.values()]} do "
+                  f"not overlap; the chroma floor {g} lies between them", file=sys.stderr)
+        p = pix[color]
+        out[color] = dict(hue_lo=hues[color][0], hue_hi=hues[color][1], sat_min=g, val_min=0, detection=plateaus,
+                          pixel_recall={k: round(float(r[g, 0]), 4) for k, r in p["recall"].items()},
+                          background_rate={k: float(f"{f[g, 0]:.3g}") for k, f in p["background"].items()},
+                          pixel_criterion=dict(sat_min=p["sat_min"], val_min=p["val_min"]))
+    return out, curves
 
 
 def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) -> dict:
@@ -252,33 +379,69 @@ def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) ->
     return out
 
 
-def run(params: CalibrationParams, out_path: Path) -> dict:
-    sources = {"synth": sample_pixels(params), "render": sample_render_pixels(params)}
-    synth_marker = sources["synth"][0]
-    data = {
+THRESHOLD_KEYS = ("hue_lo", "hue_hi", "sat_min", "val_min")
+
+
+def run(params: CalibrationParams) -> dict:
+    """The calibration file's contents (pixels sampled, detections scored; minutes: it renders and detects)."""
+    images: dict[str, list] = {"synth": [], "render": []}
+    sources = {"synth": sample_pixels(params, keep=images["synth"]),
+               "render": sample_render_pixels(params, keep=images["render"])}
+    # the paper pipeline stays calibrated as in the paper (its own photographs: the generator's paper scene)
+    paper = calibrate_paper(sources["synth"][0], params)
+    blob, curves = calibrate_blob(sources, images, params, paper={c: PaperColorRange(**v) for c, v in paper.items()})
+    return {
         "source": "python -m vision.calibrate (tests/photo_synth.py and the project's renderer, "
                   "scenarios/conditions/*.toml, approach and flare)",
         "params": {k: (list(v) if isinstance(v, tuple) else v) for k, v in params.__dict__.items()},
+        "n_images": {name: len(v) for name, v in images.items()},
         "n_marker_pixels": {name: {c: int(len(v["rgb"])) for c, v in m.items()} for name, (m, _) in sources.items()},
         "n_background_pixels": {name: int(len(bg["rgb"])) for name, (_, bg) in sources.items()},
-        "blob": calibrate_blob(sources, params),
-        # the paper pipeline stays calibrated as in the paper (its own photographs: the generator's paper scene)
-        "paper": calibrate_paper(synth_marker, params),
+        "blob": blob,
+        "paper": paper,
+        "detection_curves": curves,
     }
-    out_path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    return data
+
+
+def differences(new: dict, committed: dict) -> list[str]:
+    """The thresholds (blob hue range and floors, paper box) in which two calibration files differ."""
+    out = []
+    for c in COLORS:
+        for k in THRESHOLD_KEYS:
+            a, b = new["blob"][c][k], committed.get("blob", {}).get(c, {}).get(k)
+            if a != b:
+                out.append(f"blob {c} {k}: {b} -> {a}")
+        if new["paper"][c] != committed.get("paper", {}).get(c):
+            out.append(f"paper {c}: {committed.get('paper', {}).get(c)} -> {new['paper'][c]}")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", type=Path, default=DEFAULT_THRESHOLDS_PATH, help="JSON file to write")
+    ap.add_argument("--out", type=Path, default=DEFAULT_THRESHOLDS_PATH, help="JSON file to write (or to check)")
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 if the thresholds differ from those in --out")
     ap.add_argument("--images-per-condition", type=int, default=CalibrationParams.images_per_condition)
     ap.add_argument("--seed", type=int, default=CalibrationParams.seed)
     a = ap.parse_args(argv)
-    data = run(CalibrationParams(seed=a.seed, images_per_condition=a.images_per_condition), a.out)
-    print(f"wrote {a.out}")
+    data = run(CalibrationParams(seed=a.seed, images_per_condition=a.images_per_condition))
     for c in COLORS:
-        print(f"  {c:7s} blob {data['blob'][c]}\n          paper {data['paper'][c]}")
+        b = data["blob"][c]
+        plateaus = ", ".join(f"{src} {d['plateau']} best recall {d['best_recall']}" for src, d in b["detection"].items())
+        print(f"  {c:7s} blob hue {b['hue_lo']}-{b['hue_hi']} chroma >= {b['sat_min']} (plateaus {plateaus}; "
+              f"pixel criterion {b['pixel_criterion']['sat_min']})")
+    if a.check:
+        if not a.out.is_file():
+            print(f"{a.out}: no calibration file to check against; run without --check to write it", file=sys.stderr)
+            return 2
+        diff = differences(data, json.loads(a.out.read_text(encoding="utf-8")))
+        for line in diff:
+            print("  differs: " + line)
+        print(f"{a.out}: " + ("reproduced" if not diff else f"{len(diff)} thresholds differ; rerun without --check "
+                              "to rewrite it, then rerun the detector bench and `autoland check`"))
+        return 1 if diff else 0
+    a.out.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {a.out}")
     return 0
 
 
