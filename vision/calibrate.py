@@ -73,6 +73,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -355,8 +356,9 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
                     for src, v in curves[color].items()}
         g, overlap = plateau_midpoint([pk["plateau"] for pk in plateaus.values()])
         if not overlap:
-            print(f"warning: {color}: the sources' recall plateaus {[pk['plateau'] for pk in plateaus.values()]} do "
-                  f"not overlap; the chroma floor {g} lies between them", file=sys.stderr)
+            warnings.warn(f"{color}: the sources' recall plateaus {[pk['plateau'] for pk in plateaus.values()]} do "
+                          f"not overlap; the chroma floor {g} lies between them (more chance blobs above the lower "
+                          f"one): add calibration images of the source with the higher plateau", stacklevel=2)
         p = pix[color]
         out[color] = dict(hue_lo=hues[color][0], hue_hi=hues[color][1], sat_min=g, val_min=0, detection=plateaus,
                           pixel_recall={k: round(float(r[g, 0]), 4) for k, r in p["recall"].items()},

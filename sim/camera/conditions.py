@@ -229,7 +229,6 @@ class ImagingPipeline:
             raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
                              f"render at the camera's resolution")
         img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
-        im = self.imaging
         # consecutive gains on the linear image (exposures, gradients) wait here and are applied as one
         # product, in one pass, before the next other condition (a pass over the float32 frame each: 0.3-0.4 ms)
         gain, maps = 1.0, []
@@ -238,9 +237,9 @@ class ImagingPipeline:
                 continue
             if lin is not None and cond in MULTIPLICATIVE:
                 if cond in ("high_exposure", "low_exposure"):
-                    gain *= 2.0 ** (im.high_exposure_ev if cond == "high_exposure" else im.low_exposure_ev)
+                    gain *= 2.0 ** self._ev(cond)
                 else:
-                    maps.append(im.dark_gradient_ev if cond == "dark_gradient" else im.light_gradient_ev)
+                    maps.append(self._ev(cond))
                 continue
             if lin is not None and (gain != 1.0 or maps):
                 lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
@@ -262,7 +261,7 @@ class ImagingPipeline:
                                    dst=self._buffer("linear", channels=3).reshape(flat.shape)).reshape(levels.shape)
                 levels = None
             if cond in ("high_exposure", "low_exposure"):
-                ev = im.high_exposure_ev if cond == "high_exposure" else im.low_exposure_ev
+                ev = self._ev(cond)
                 if lin is not None:
                     lin *= np.float32(2.0 ** ev)
                 else:
@@ -277,7 +276,7 @@ class ImagingPipeline:
             elif cond == "glare":
                 lin = self._glare(lin, R_cam_to_runway=R_cam_to_runway)
             elif cond in ("dark_gradient", "light_gradient"):
-                ev = im.dark_gradient_ev if cond == "dark_gradient" else im.light_gradient_ev
+                ev = self._ev(cond)
                 lin = cv2.multiply(lin, self._gradient(ev), dst=lin)
             elif cond == "lens_flare":
                 lin = self._lens_flare(lin, R_cam_to_runway=R_cam_to_runway)
@@ -289,6 +288,12 @@ class ImagingPipeline:
         if lin is not None and (gain != 1.0 or maps):
             lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
         return self._encoded(img, lin=lin, levels=levels)
+
+    def _ev(self, cond: str) -> float:
+        """The exposure value (EV, stops) of a multiplicative condition (exposures, gradients)."""
+        im = self.imaging
+        return {"high_exposure": im.high_exposure_ev, "low_exposure": im.low_exposure_ev,
+                "dark_gradient": im.dark_gradient_ev, "light_gradient": im.light_gradient_ev}[cond]
 
     def _apply_gains(self, lin: np.ndarray, *, gain: float, gradient_evs: tuple[float, ...]) -> np.ndarray:
         """lin *= gain * prod(gradient_map(ev)), in place, the product kept per (gain, evs)."""
