@@ -38,7 +38,8 @@ motion_blur               average of the image warped to the camera poses during
 noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
                           independently to every pixel and channel of the encoded image
                           (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped;
-                          drawn as 16-bit integers, the centres of 65536 equal bins of [-a, a)
+                          drawn as 16-bit integers (the bit generator's raw words), the centres of
+                          65536 equal bins of [-a, a)
 occlusion                 real geometry (boxes) in the scene, see sim/camera/scene.py
 ========================  ===================================================================
 """
@@ -118,18 +119,34 @@ def srgb_decode_lut16() -> np.ndarray:
     return np.round(srgb_decode_lut().astype(np.float64) * LINEAR_LEVELS).astype(np.uint16)
 
 
-def encode_levels(levels: np.ndarray) -> np.ndarray:
+def encode_levels(levels: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """uint16 linear levels k (radiance k / 65535) -> 8-bit sRGB codes, LUT16[k] (:func:`srgb_encode_lut16`).
 
-    Looked up ENCODE_STRIP_VALUES at a time: numpy copies the indices to int64 first, and a strip's copy
-    stays in the cache where the whole image's (8 bytes a value) would go out to memory and back.
+    ``cv2.LUT`` on the 16-bit image where OpenCV has it (5.0 on: a fifth of numpy's time, 0.15 against
+    0.7 ms at 640x480); before 5.0 numpy's ``take``, ENCODE_STRIP_VALUES at a time: numpy copies the indices
+    to int64 first, and a strip's copy stays in the cache where the whole image's (8 bytes a value) would go
+    out to memory and back.  ``out``: a uint8 array of the levels' shape to write into.
     """
-    lut, flat = srgb_encode_lut16(), levels.reshape(-1)
-    out = np.empty(flat.shape, dtype=np.uint8)
+    lut = srgb_encode_lut16()
+    if out is None:
+        out = np.empty(levels.shape, dtype=np.uint8)
+    if cv2_lut_takes_16bit():
+        return cv2.LUT(levels, lut, dst=out)
+    flat, dst = levels.reshape(-1), out.reshape(-1)
     for i in range(0, flat.size, ENCODE_STRIP_VALUES):
         # mode='clip': every uint16 is in range, and numpy's bounds-checked 'raise' mode costs a third more
-        np.take(lut, flat[i:i + ENCODE_STRIP_VALUES], mode="clip", out=out[i:i + ENCODE_STRIP_VALUES])
-    return out.reshape(levels.shape)
+        np.take(lut, flat[i:i + ENCODE_STRIP_VALUES], mode="clip", out=dst[i:i + ENCODE_STRIP_VALUES])
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def cv2_lut_takes_16bit() -> bool:
+    """Whether this OpenCV's ``cv2.LUT`` looks up 16-bit images in a 65536-entry table (OpenCV 5.0 on)."""
+    try:
+        probe = cv2.LUT(np.array([[0, 65535]], dtype=np.uint16), np.arange(65536, dtype=np.uint16).astype(np.uint8))
+    except cv2.error:
+        return False
+    return probe.dtype == np.uint8 and probe.tolist() == [[0, 255]]
 
 
 def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
@@ -676,8 +693,11 @@ class ImagingPipeline:
         a = self.imaging.noise_amplitude_dn
         if a <= 0.0:
             return img
-        # U(-a, a) as 16-bit integers k: the centre of bin k of 65536 across [-a, a), so a step of 2a / 65536 DN
-        # (numpy draws them in half the time of float32 uniforms); added and rounded to 8 bits in one pass
-        k = self.rng.integers(0, NOISE_LEVELS, size=img.shape, dtype=np.uint16)
+        # U(-a, a) as 16-bit integers k: the centre of bin k of 65536 across [-a, a), so a step of 2a / 65536 DN;
+        # each raw 64-bit output of the Generator's bit generator is four independent uniform 16-bit words
+        # (0.44 ms a 640x480 frame, against 0.79 for Generator.integers and 1.3 for float32 uniforms); added and
+        # rounded to 8 bits in one pass
+        n = img.size
+        k = self.rng.bit_generator.random_raw(-(-n // 4)).view(np.uint16)[:n].reshape(img.shape)
         step = 2.0 * a / NOISE_LEVELS
         return cv2.addWeighted(k, step, img, 1.0, -a + 0.5 * step, dtype=cv2.CV_8U)
