@@ -341,3 +341,43 @@ def test_specks_under_the_size_floor_need_a_predicted_position():
     assert len(found) == 1 and found[0].color == "blue" and found[0].radius_px < 2.5
     far = detect_markers(flat)
     assert len(far) == 1 and far[0].color == "blue" and far[0].radius_px >= 2.5
+
+
+def _antialiased_ellipse_image(*, u_px: float, v_px: float, a_px: float, b_px: float, rgb, size=(48, 96),
+                               supersample: int = 16) -> np.ndarray:
+    """A flat coloured ellipse on mid-gray, each pixel the mean over supersample^2 points (exact coverage)."""
+    import cv2
+    h, w = size
+    s = supersample
+    yy, xx = np.mgrid[0:h * s, 0:w * s]
+    inside = (((xx + 0.5) / s - u_px) / a_px) ** 2 + (((yy + 0.5) / s - v_px) / b_px) ** 2 <= 1.0
+    cover = cv2.resize(inside.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)[..., None]
+    img = (1.0 - cover) * np.array([120.0, 120.0, 120.0]) + cover * np.asarray(rgb, dtype=float)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def test_coverage_weighted_centre_against_the_exact_centre():
+    """Far markers on approach are ellipses 2-6 px tall: the binary blob's centroid moves in steps as rim pixels
+    cross the threshold, the coverage-weighted centre (``BlobParams.coverage_weighted_centre``) follows the disc.
+    Flat antialiased ellipses at 40 sub-pixel positions each, exact centres known."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    binary = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, coverage_weighted_centre=False)))
+    weighted = MarkerDetector()
+    for a_px, b_px in ((4.0, 1.2), (6.0, 1.5), (8.0, 2.0), (10.0, 3.0)):
+        rng = np.random.default_rng(42)
+        err = {"binary": [], "weighted": []}
+        for _ in range(40):
+            u, v = 48.0 + rng.uniform(-0.5, 0.5), 24.0 + rng.uniform(-0.5, 0.5)
+            img = _antialiased_ellipse_image(u_px=u, v_px=v, a_px=a_px, b_px=b_px, rgb=(40, 70, 200))
+            for name, det in (("binary", binary), ("weighted", weighted)):
+                d = [x for x in det.detect(img) if x.color == "blue"]
+                assert len(d) == 1, (name, u, v, d)
+                err[name].append((d[0].u_px - u, d[0].v_px - v))
+        rms = {k: np.sqrt(np.mean(np.square(e), axis=0)) for k, e in err.items()}
+        # measured, rms (u, v) px binary -> weighted: 4 x 1.2 (0.13, 0.12) -> (0.036, 0.017), 6 x 1.5 (0.099,
+        # 0.035) -> (0.026, 0.044), 8 x 2 (0.078, 0.037) -> (0.018, 0.031), 10 x 3 (0.076, 0.030) -> (0.015, 0.018)
+        assert rms["weighted"].max() < 0.06, (a_px, b_px, rms)
+        assert np.linalg.norm(rms["weighted"]) < 0.6 * np.linalg.norm(rms["binary"]), (a_px, b_px, rms)

@@ -162,6 +162,13 @@ class BlobParams:
                                     # one reads its quieter part (renderer noise condition, 188 m: a green marker
                                     # 10 px from the yellow one, noise 10.5 from the median, 8.9 from the lower
                                     # quartile, its contrast between 4x each)
+    coverage_weighted_centre: bool = True  # the reported centre weights each blob pixel by the share of it the
+                                    # marker covers, from its chroma between the ring's and the blob interior's
+                                    # (_coverage_weighted_centre; False: the binary centroid).  Rendered glide-path
+                                    # frames, nominal scenario, 8 jittered frames per distance, attitude-aided fix,
+                                    # along-track rms error binary -> weighted: 30 m 0.16 -> 0.10, 60 m 0.11 -> 0.08,
+                                    # 100 m 0.43 -> 0.19, 200 m 4.0 -> 2.4, 300 m 3.5 -> 1.4, 400 m 7.1 -> 4.2,
+                                    # 500 m 9.8 -> 5.3 m
     border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
                                     # so they are rejected (counted in MarkerDetector.last_rejected_border)
 
@@ -711,6 +718,33 @@ def _crop_around(mask: np.ndarray, *, pad_px: int) -> tuple[slice, slice, tuple[
     return slice(y0, y1), slice(x0, x1), (x0, y0)
 
 
+def _coverage_weighted_centre(chroma: np.ndarray, *, blob: np.ndarray, base: float, origin: tuple[int, int],
+                              fallback: tuple[float, float]) -> tuple[float, float]:
+    """The centre (u, v), pixels, of a blob whose pixels count by the share of them the marker covers:
+
+        u = sum_i w_i (x_i + 1/2) / sum_i w_i,   w_i = clip(c_i - base, 0, full - base) over the blob's pixels i
+
+    (v likewise), c_i the pixel's chroma, ``base`` the surround's (the ring's mean) and ``full`` the mean chroma
+    of the blob's interior (the blob eroded by 3 x 3; no cap when nothing is left, a blob 1-2 px thick).
+    A pixel on the rim that the disc covers in part has the chroma of the mix, so its weight is in proportion
+    to that share, where the binary centroid counts it whole or not at all: at blob heights of 2-4 px on
+    approach that all-or-nothing step, not the pixel noise, dominates the centre's error.  The cap makes the
+    inside count evenly: weighting by the chroma itself pulls the centre of a large blob toward its more
+    saturated side (a gradient, glare, the normalisation's divisor), and on rendered frames at 45-100 m did worse
+    than the binary centroid.  ``chroma`` and ``blob`` are the blob's bounding-box crops, ``origin`` the crop's
+    top-left pixel in the image; ``fallback`` when no pixel stands above ``base``.
+    """
+    w = cv2.max(cv2.subtract(chroma, base, dtype=cv2.CV_32F), 0.0)
+    interior = cv2.erode(blob, np.ones((3, 3), np.uint8))
+    if cv2.countNonZero(interior):
+        w = cv2.min(w, max(cv2.mean(chroma, mask=interior)[0] - base, 1e-6))
+    w[blob == 0] = 0.0
+    m = cv2.moments(w)
+    if m["m00"] <= 0.0:
+        return fallback
+    return m["m10"] / m["m00"] + origin[0] + 0.5, m["m01"] / m["m00"] + origin[1] + 0.5
+
+
 def _angle_diff_rad(a: float, b: float) -> float:
     """Difference of two axis directions (mod pi), 0..pi/2."""
     d = (a - b) % math.pi
@@ -883,6 +917,9 @@ class MarkerDetector:
                     return False
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
+            if bp.coverage_weighted_centre:
+                u, v = _coverage_weighted_centre(sat[by:by + bh, bx:bx + bw], blob=blob, base=s_ring,
+                                                 origin=(bx + x0, by + y0), fallback=(u, v))
             found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
             return True
 
