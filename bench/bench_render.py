@@ -13,6 +13,13 @@ software rasteriser uses all cores (``LP_NUM_THREADS`` threads, default one
 per core), so on a 2-core machine with other work a frame can take twice as
 long as on an idle one.
 
+Before the table it prints a reference for the host, measured in the same run: a trivial pyrender scene (a
+``trimesh`` unit box, one directional light, pyrender's own ``OffscreenRenderer.render`` with its default
+flags, colour and depth read back) at each size, and each row's render + conditions as a multiple of it, so
+that runs on different hosts can be compared where the milliseconds alone cannot.  The issue that set the 8 ms
+target measured "a trivial pyrender scene" at 18-22 ms per 640x480 frame with the default flags on its
+machine; its scene is not specified further, so the ratio to that machine is indicative only.
+
 ``--stages`` splits the plain render (no conditions) into its stages, with a
 glFinish after each so that the rasteriser's threads are done: Python and GL
 submission on the calling thread (``submit``), rasterisation of the scene
@@ -68,6 +75,31 @@ def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...],
             out["conditions"].append(t2 - t1)
             out["render+conditions"].append(t3 - t2)
     return {k: (1e3 * float(np.median(v)), 1e3 * float(np.percentile(v, 90))) for k, v in out.items()}
+
+
+def trivial_reference_ms(*, width: int, height: int, frames: int) -> float:
+    """Median ms per frame of a one-box pyrender scene rendered with pyrender's default pass (the issue's reference)."""
+    from sim.camera.gl import make_offscreen_renderer, import_pyrender
+    from sim.camera.renderer import _delete_offscreen
+    import trimesh                                # pyrender's own dependency
+    pyrender = import_pyrender()
+    scene = pyrender.Scene()
+    scene.add(pyrender.Mesh.from_trimesh(trimesh.creation.box(extents=(1.0, 1.0, 1.0))))
+    pose = np.eye(4)
+    pose[2, 3] = 3.0
+    scene.add(pyrender.PerspectiveCamera(yfov=np.pi / 3.0), pose=pose)
+    scene.add(pyrender.DirectionalLight(intensity=3.0), pose=pose)
+    renderer = make_offscreen_renderer(width_px=width, height_px=height)
+    try:
+        renderer.render(scene)                      # warm-up: shader compilation
+        ts = []
+        for _ in range(frames):
+            t0 = time.perf_counter()
+            renderer.render(scene)
+            ts.append(time.perf_counter() - t0)
+    finally:
+        _delete_offscreen(renderer)
+    return 1e3 * float(np.median(ts))
 
 
 def stages(*, width: int, height: int, frames: int, overrides: tuple[str, ...] = ()) -> tuple[dict, dict]:
@@ -152,11 +184,14 @@ def main(argv=None) -> int:
     else:
         sets = [(c,) for c in CONDITION_CHOICES] + [tuple(c for c in CONDITION_CHOICES if c != "motion_blur")]
     for width, height in sizes:
-        print(f"--- {width}x{height}, {args.frames} frames along the approach; median / p90 ms per frame")
+        ref = trivial_reference_ms(width=width, height=height, frames=args.frames)
+        print(f"--- {width}x{height}, {args.frames} frames along the approach; median / p90 ms per frame; "
+              f"reference (one-box pyrender scene, default flags): {ref:.2f} ms"
+              + (" (the issue's machine: 18-22 ms)" if (width, height) == (640, 480) else ""))
         for conds in sets:
             res = bench(width=width, height=height, frames=args.frames, conditions=conds, overrides=overrides)
             cells = "  ".join(f"{k} {m:6.2f} / {p:6.2f}" for k, (m, p) in res.items())
-            print(f"{'+'.join(conds):<40s} {cells}", flush=True)
+            print(f"{'+'.join(conds):<40s} {cells}  (x{res['render+conditions'][0] / ref:.2f} reference)", flush=True)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
