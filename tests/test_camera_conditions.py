@@ -51,6 +51,17 @@ def test_camera_srgb_round_trip_is_exact():
     assert np.array_equal(encode_levels(srgb_decode_lut16()), np.arange(256, dtype=np.uint8))
 
 
+def test_camera_encode_table_lookups_agree(monkeypatch):
+    """cv2.LUT on the 16-bit levels (OpenCV 5.0 on) and numpy's take (before) give the same codes for every level."""
+    import sim.camera.conditions as conditions
+    levels = np.arange(65536, dtype=np.uint16).reshape(256, 256)
+    levels = np.stack([levels, levels[::-1], levels.T], axis=-1)          # every level in every channel
+    native = encode_levels(levels)
+    monkeypatch.setattr(conditions, "cv2_lut_takes_16bit", lambda: False)
+    assert np.array_equal(encode_levels(levels), native)
+    assert np.array_equal(native[..., 0].reshape(-1), conditions.srgb_encode_lut16())
+
+
 def test_camera_encode_is_the_exact_curve_but_for_16_bit_quantisation():
     lin = np.random.default_rng(3).uniform(-0.1, 1.2, size=(200, 300, 3)).astype(np.float32)
     lin[:50] *= np.float32(0.01)                       # plenty of near-black values, where the curve is steepest

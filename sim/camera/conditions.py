@@ -119,17 +119,16 @@ def srgb_decode_lut16() -> np.ndarray:
     return np.round(srgb_decode_lut().astype(np.float64) * LINEAR_LEVELS).astype(np.uint16)
 
 
-def encode_levels(levels: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+def encode_levels(levels: np.ndarray) -> np.ndarray:
     """uint16 linear levels k (radiance k / 65535) -> 8-bit sRGB codes, LUT16[k] (:func:`srgb_encode_lut16`).
 
     ``cv2.LUT`` on the 16-bit image where OpenCV has it (5.0 on: a fifth of numpy's time, 0.15 against
     0.7 ms at 640x480); before 5.0 numpy's ``take``, ENCODE_STRIP_VALUES at a time: numpy copies the indices
     to int64 first, and a strip's copy stays in the cache where the whole image's (8 bytes a value) would go
-    out to memory and back.  ``out``: a uint8 array of the levels' shape to write into.
+    out to memory and back.
     """
     lut = srgb_encode_lut16()
-    if out is None:
-        out = np.empty(levels.shape, dtype=np.uint8)
+    out = np.empty(levels.shape, dtype=np.uint8)
     if cv2_lut_takes_16bit():
         return cv2.LUT(levels, lut, dst=out)
     flat, dst = levels.reshape(-1), out.reshape(-1)
