@@ -26,19 +26,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sim.loop import run_scenario  # noqa: E402
+from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
 AXES = ("x", "y", "z")
 
 
 def default_scenarios() -> list[Path]:
-    out = []
-    for p in sorted((ROOT / "scenarios" / "vision").glob("*.toml")) + sorted((ROOT / "scenarios" / "faults").glob("*.toml")):
-        if p.name.endswith(".envelope.toml"):
-            continue
-        if load_scenario(p).navigation.source == "vision":
-            out.append(p)
-    return out
+    """The vision-navigated scenarios under scenarios/vision and scenarios/faults."""
+    files = scenario_files(ROOT / "scenarios" / "vision") + scenario_files(ROOT / "scenarios" / "faults")
+    return [p for p in files if load_scenario(p).navigation.source == "vision"]
 
 
 def consistency(steps) -> dict[str, tuple[float, float]] | None:

@@ -436,9 +436,15 @@ def main(argv: list[str] | None = None) -> int:
         if not a.out.is_file():
             print(f"{a.out}: no calibration file to check against; run without --check to write it", file=sys.stderr)
             return 2
-        diff = differences(data, json.loads(a.out.read_text(encoding="utf-8")))
+        committed = json.loads(a.out.read_text(encoding="utf-8"))
+        diff = differences(data, committed)
         for line in diff:
             print("  differs: " + line)
+        if not diff and data["detection_curves"] != committed.get("detection_curves"):
+            # the floors stand, but the record beside them is not this detector's (tests/test_vision_calibrate.py
+            # checks the floors against the recorded curves)
+            print(f"{a.out}: the recorded detection curves differ from this detector's; rerun without --check to "
+                  "rewrite them")
         print(f"{a.out}: " + ("reproduced" if not diff else f"{len(diff)} thresholds differ; rerun without --check "
                               "to rewrite it, then rerun the detector bench and `autoland check`"))
         return 1 if diff else 0
