@@ -326,3 +326,30 @@ def test_camera_consecutive_gains_are_one_product_of_the_conditions(rig):
     assert np.abs(diff).max() <= 1.0
     assert np.count_nonzero(diff) / diff.size < 0.01
     assert len(pipe._gain_maps) >= 1                   # the product was formed (and is kept for the next frame)
+
+
+def test_camera_linear_run_is_each_condition_in_turn(rig):
+    """glare, a gradient, dim, lens flare and an exposure (one affine run, applied in three passes): the same
+    codes as each condition applied in turn in float64 to the upsampled overlays, within one level but on a
+    few values (the run interpolates overlay / gain, not the two apart: measured 6 of 230400 values off by 2)."""
+    scenario, renderer, _, base = rig
+    im, pipe = scenario.imaging, renderer.pipeline
+    R = np.asarray(base.R_cam_to_runway)
+    out = apply(renderer, base, ("glare", "dark_gradient", "dim", "lens_flare", "high_exposure"))
+    flare = pipe.flare_map(R_cam_to_runway=R)
+    assert flare is not None and flare.max() > 0.1          # the sun is in view: the run has both overlays
+    glare = cv2.resize(pipe.glare_overlay(R_cam_to_runway=R), (W, H), interpolation=cv2.INTER_LINEAR)
+    lin = srgb_decode_lut()[base.image_rgb].astype(np.float64)
+    lin += glare
+    lin *= pipe.gradient_map(im.dark_gradient_ev)
+    f, d = im.dim_light_fraction, im.dim_desaturation
+    w = np.array([0.2126, 0.7152, 0.0722])
+    lin = lin @ (f * ((1.0 - d) * np.eye(3) + d * np.outer(np.ones(3), w))).T
+    lin += flare
+    lin *= 2.0 ** im.high_exposure_ev
+    c = np.clip(lin, 0.0, 1.0)
+    exact = np.round(255.0 * np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055))
+    diff = np.abs(out.astype(np.float64) - exact)
+    assert diff.max() <= 2.0
+    assert np.count_nonzero(diff > 1.0) <= 20
+    assert np.count_nonzero(diff) / diff.size < 0.01

@@ -214,7 +214,7 @@ def test_vision_median_abs_difference_is_numpys_median(shape, lag_px):
 def _veil_test_frames():
     """A textured gray ground (linear albedo 0.04-0.25) with a red and a blue marker, sRGB-encoded, once clear and
     once under an additive white glare lobe (0.6 in linear light, sigma 60 px, centred between the markers) plus
-    the renderer's 0.06 veil everywhere (sim/camera/conditions.py `_glare`)."""
+    the renderer's 0.06 veil everywhere (sim/camera/conditions.py `glare_overlay`)."""
     import cv2
     from tests.photo_synth import linear_to_srgb
 

@@ -360,7 +360,7 @@ class FeatureParams:
     bg_blur_px: float = 2.0         # ... then blurred by this sigma (in downsampled pixels)
     ref_level: float = 128.0        # chroma is rescaled as if the local brightness were this
     bg_floor: int = 16              # local brightness below this is clamped (dark frames: no chroma blow-up)
-    # Glare veil (an additive white lobe, sim/camera/conditions.py `_glare`): it lifts the black level, so the
+    # Glare veil (an additive white lobe, sim/camera/conditions.py `glare_overlay`): it lifts the black level, so the
     # chroma feature is divided by the local headroom to white instead of the brightness -- only where the local
     # black level stands above the frame's own typical one (a lobe on the frame's ground), so frames and regions
     # without such a lift keep exactly the brightness-normalised feature.

@@ -9,7 +9,10 @@ pipeline converts between the encoded 8-bit image and a float32 linear image
 only when the domain changes, and clips at 1.0 (the sensor's full well) only
 when it re-encodes, so stacked linear conditions combine as light does before
 the sensor.  motion_blur of a frame still encoded (no linear value above 1)
-works on 16-bit linear levels instead, decoded and encoded by table.
+works on 16-bit linear levels instead, decoded and encoded by table.  A run
+of consecutive linear conditions (dim, exposures, gradients, glare,
+lens_flare) is one affine map of the radiance, collected as the conditions
+come and applied in three passes over the frame (:class:`_AffineRun`).
 
 ========================  ===================================================================
 condition                 what it does (parameters in ``[imaging]``)
@@ -61,13 +64,14 @@ LINEAR_LEVELS = 65535        # linear radiance is quantised to 16 bits before th
 ENCODE_STRIP_VALUES = 1 << 16  # values per table look-up of the encode: their int64 indices (512 KiB) stay in L2
 GLARE_TINT = np.array([1.0, 0.97, 0.90], dtype=np.float32)   # the sun's reflection is slightly warm
 HALO_TINT = np.array([1.0, 0.95, 0.85], dtype=np.float32)
-GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated (it is smooth)
-FLARE_GRID_PX = 4            # ghosts computed every 4 px (soft-edged discs and rings)
+OVERLAY_GRID_PX = 4          # glare and flare radiance added on a grid of 4 px cells, interpolated (smooth)
+GLARE_GRID_PX = 8            # glare lobe computed every 8 px and interpolated onto the overlay grid (it is smoother)
 MOTION_GRID_PX = 8           # warp maps computed every 8 px (smooth except at the horizon, where both agree)
 MOTION_GRID_PAD_CELLS = 1    # the warp grid reaches one cell past the image: its interpolation never clamps
 HALO_REACH = 4.0             # flare halo computed out to 4 radii (exp(-16): 1e-7 of its peak)
 NOISE_LEVELS = 1 << 16       # uniform noise drawn as this many equal bins across [-a, a)
-MULTIPLICATIVE = frozenset({"high_exposure", "low_exposure", "dark_gradient", "light_gradient"})   # gains on linear light
+LINEAR_CONDITIONS = frozenset({"dim", "high_exposure", "low_exposure", "dark_gradient", "light_gradient", "glare",
+                               "lens_flare"})    # affine in the linear radiance: collected into one _AffineRun
 MIN_BLUR_PX = 0.25           # below this much image motion the frame is left sharp
 
 FLARE_PALETTES = {
@@ -148,10 +152,12 @@ def cv2_lut_takes_16bit() -> bool:
     return probe.dtype == np.uint8 and probe.tolist() == [[0, 255]]
 
 
-def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.ndarray:
-    """float32 linear radiance (H, W, 3) -> 8-bit sRGB, clipping at 0 and 1.
+def encode_linear(lin: np.ndarray, *, factor: float | np.ndarray = 1.0,
+                  scratch: np.ndarray | None = None) -> np.ndarray:
+    """float32 linear radiance (H, W, 3), times ``factor`` (a number or an array of lin's shape), -> 8-bit sRGB,
+    clipping at 0 and 1.
 
-    code = LUT16[round(clip(lin, 0, 1) x 65535)]
+    code = LUT16[round(clip(factor x lin, 0, 1) x 65535)]
 
     The radiance is quantised to 16 bits first, as a sensor's ADC would, then
     encoded through the exact curve by table look-up (a third of the time of
@@ -163,7 +169,11 @@ def encode_linear(lin: np.ndarray, *, scratch: np.ndarray | None = None) -> np.n
     """
     flat = np.ascontiguousarray(lin).reshape(lin.shape[0], -1)
     dst = None if scratch is None else scratch.reshape(flat.shape)
-    levels = cv2.multiply(flat, float(LINEAR_LEVELS), dst=dst, dtype=cv2.CV_16U)   # rounds; saturates at 0, 65535
+    if isinstance(factor, np.ndarray):          # the multiply rounds and saturates at 0 and 65535
+        levels = cv2.multiply(flat, np.ascontiguousarray(factor, dtype=np.float32).reshape(flat.shape), dst=dst,
+                              scale=float(LINEAR_LEVELS), dtype=cv2.CV_16U)
+    else:
+        levels = cv2.multiply(flat, float(LINEAR_LEVELS) * float(factor), dst=dst, dtype=cv2.CV_16U)
     return encode_levels(levels).reshape(lin.shape)
 
 
@@ -192,6 +202,36 @@ def draw_ghosts(*, rng: np.random.Generator, count: int, palette: str) -> tuple[
         ghosts.append(Ghost(t_along=t, radius_frac=float(rng.uniform(0.015, 0.08)), ring=bool(rng.random() < 0.3),
                             weight=float(rng.uniform(0.35, 1.0)), rgb=tuple(rgb)))
     return tuple(ghosts)
+
+
+class _AffineRun:
+    """A run of linear conditions not yet applied to the frame, as one affine map of the linear radiance:
+
+        out(x) = f(x) C lin(x) + o(x),    f(x) = gain x prod_k 2**(ev_k r(x))
+
+    C (3 x 3, ``matrix``; None for the identity) is dim's colour mix, f the exposures' gain and the gradient
+    maps (a scalar field, so it commutes with C), o the added radiance of glare and lens_flare, on the overlay
+    grid.  Each condition updates the parts (a gain g after the run multiplies f and o, a mix M gives M C and
+    M o, an overlay adds to o), so the run is exact in the order listed.  It is applied as
+    f (C lin + o / f): one colour transform, one upsampled add and one multiply, the last one inside the
+    encode's quantisation.  Only o is interpolated (from OVERLAY_GRID_PX cells, as each overlay alone was):
+    o / f there instead of o and f apart, a difference of the second order in the cell size (the product of
+    the changes of o and of 1 / f across a cell): against each condition applied in turn to the upsampled
+    overlays, at most 2 codes on 6 of 230400 values and 1 code on 0.5 % of them (320x240, sun and glare in view,
+    tests/test_camera_conditions.py).
+    """
+
+    __slots__ = ("matrix", "gain", "evs", "overlay")
+
+    def __init__(self) -> None:
+        self.matrix: np.ndarray | None = None     # (3, 3) float64
+        self.gain = 1.0
+        self.evs: tuple[float, ...] = ()
+        self.overlay: np.ndarray | None = None    # (hc, wc, 3) float32
+
+    @property
+    def empty(self) -> bool:
+        return self.matrix is None and self.gain == 1.0 and not self.evs and self.overlay is None
 
 
 class ImagingPipeline:
@@ -240,70 +280,52 @@ class ImagingPipeline:
 
         ``state`` (an :class:`sim.messages.AircraftState`) supplies the motion for
         motion_blur; without it motion_blur leaves the frame sharp.
+
+        The linear conditions (dim, exposures and gradients on the linear image, glare, lens_flare) are
+        affine in the radiance: a run of them is collected as one map (:class:`_AffineRun`) and applied in
+        three passes over the frame at the next other condition or at the encode, whatever their number.
         """
         if image_rgb.shape != self.shape or image_rgb.dtype != np.uint8:
             raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
                              f"render at the camera's resolution")
         img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
-        # consecutive gains on the linear image (exposures, gradients) wait here and are applied as one
-        # product, in one pass, before the next other condition (a pass over the float32 frame each: 0.3-0.4 ms)
-        gain, maps = 1.0, []
+        run = _AffineRun()
         for cond in conditions:
             if cond == "normal":
                 continue
-            if lin is not None and cond in MULTIPLICATIVE:
-                if cond in ("high_exposure", "low_exposure"):
-                    gain *= 2.0 ** self._ev(cond)
-                else:
-                    maps.append(self._ev(cond))
-                continue
-            if lin is not None and (gain != 1.0 or maps):
-                lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
-                gain, maps = 1.0, []
-            if cond == "motion_blur" and lin is None and levels is None:
-                # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
+            if cond == "motion_blur":
+                if lin is None and levels is None:
+                    # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
+                    if state is not None:
+                        levels = self._motion_blur_encoded(img, state=state)
+                    continue
                 if state is not None:
-                    levels = self._motion_blur_encoded(img, state=state)
+                    lin = self._motion_blur(self._concrete(self._linear(img, lin=lin, levels=levels), run),
+                                            state=state)
+                    levels, run = None, _AffineRun()
                 continue
             if cond == "noise":
-                img, lin, levels = self._encoded(img, lin=lin, levels=levels), None, None
+                img = self._encoded(img, lin=lin, levels=levels, run=run)
+                lin, levels, run = None, None, _AffineRun()
                 img = self._noise(img)
                 continue
-            if levels is not None:
-                # a linear condition after the 16-bit blur: float32 radiance from here on (as a single channel:
-                # cv2 would take a scalar as (s, 0, 0, 0) for three)
-                flat = levels.reshape(levels.shape[0], -1)
-                lin = cv2.multiply(flat, 1.0 / LINEAR_LEVELS, dtype=cv2.CV_32F,
-                                   dst=self._buffer("linear", channels=3).reshape(flat.shape)).reshape(levels.shape)
-                levels = None
-            if cond in ("high_exposure", "low_exposure"):
-                ev = self._ev(cond)
-                if lin is not None:
-                    lin *= np.float32(2.0 ** ev)
-                else:
-                    img = cv2.LUT(img, self._gain_lut(2.0 ** ev))
+            if cond in ("high_exposure", "low_exposure") and lin is None and levels is None:
+                img = cv2.LUT(img, self._gain_lut(2.0 ** self._ev(cond)))    # on the encoded frame: clips here
                 continue
-            if lin is None:
-                # decoded into a kept buffer: the linear image never leaves the pipeline, so the conditions
-                # below may work on it in place (fresh 4-15 MB arrays cost page faults every frame)
-                lin = cv2.LUT(img, self._decode, dst=self._buffer("linear", channels=3))
-            if cond == "dim":
-                lin = self._dim(lin)
-            elif cond == "glare":
-                lin = self._glare(lin, R_cam_to_runway=R_cam_to_runway)
-            elif cond in ("dark_gradient", "light_gradient"):
-                ev = self._ev(cond)
-                lin = cv2.multiply(lin, self._gradient(ev), dst=lin)
-            elif cond == "lens_flare":
-                lin = self._lens_flare(lin, R_cam_to_runway=R_cam_to_runway)
-            elif cond == "motion_blur":
-                if state is not None:
-                    lin = self._motion_blur(lin, state=state)
-            else:
+            if cond not in LINEAR_CONDITIONS:
                 raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
-        if lin is not None and (gain != 1.0 or maps):
-            lin = self._apply_gains(lin, gain=gain, gradient_evs=tuple(maps))
-        return self._encoded(img, lin=lin, levels=levels)
+            lin, levels = self._linear(img, lin=lin, levels=levels), None
+            if cond == "dim":
+                self._add_matrix(run, self._dim_matrix())
+            elif cond in ("high_exposure", "low_exposure"):
+                self._add_gain(run, 2.0 ** self._ev(cond))
+            elif cond in ("dark_gradient", "light_gradient"):
+                self._add_gradient(run, self._ev(cond))
+            elif cond == "glare":
+                self._add_overlay(run, self.glare_overlay(R_cam_to_runway=R_cam_to_runway))
+            elif cond == "lens_flare":
+                self._add_overlay(run, self.flare_overlay(R_cam_to_runway=R_cam_to_runway))
+        return self._encoded(img, lin=lin, levels=levels, run=run)
 
     def _ev(self, cond: str) -> float:
         """The exposure value (EV, stops) of a multiplicative condition (exposures, gradients)."""
@@ -311,57 +333,142 @@ class ImagingPipeline:
         return {"high_exposure": im.high_exposure_ev, "low_exposure": im.low_exposure_ev,
                 "dark_gradient": im.dark_gradient_ev, "light_gradient": im.light_gradient_ev}[cond]
 
-    def _apply_gains(self, lin: np.ndarray, *, gain: float, gradient_evs: tuple[float, ...]) -> np.ndarray:
-        """lin *= gain * prod(gradient_map(ev)), in place, the product kept per (gain, evs)."""
-        if not gradient_evs:
-            lin *= np.float32(gain)
-            return lin
-        key = (gain, gradient_evs)
-        if key not in self._gain_maps:
-            m = np.full(self.shape, gain, dtype=np.float64)
-            for ev in gradient_evs:
-                m *= self._gradient(ev)
-            self._gain_maps[key] = m.astype(np.float32)
-        return cv2.multiply(lin, self._gain_maps[key], dst=lin)
+    # --- the linear run: out = f(x) (C lin + o(x) / f(x)), f(x) = gain x prod(gradient maps) ----------------
 
-    # --- conditions ----------------------------------------------------------------------------
-
-    def _encoded(self, img: np.ndarray, *, lin: np.ndarray | None, levels: np.ndarray | None) -> np.ndarray:
-        """The 8-bit image of whichever domain holds the frame: float32 ``lin``, 16-bit ``levels`` or ``img``."""
+    def _linear(self, img: np.ndarray, *, lin: np.ndarray | None, levels: np.ndarray | None) -> np.ndarray:
+        """The float32 linear radiance of whichever domain holds the frame, in a kept buffer (the linear image
+        never leaves the pipeline, so the conditions may work on it in place: fresh 4-15 MB arrays cost page
+        faults every frame)."""
         if lin is not None:
-            return self._encode(lin)
-        return img if levels is None else encode_levels(levels)
+            return lin
+        if levels is not None:
+            # float32 radiance of the 16-bit blur (as a single channel: cv2 would take a scalar as (s, 0, 0, 0))
+            flat = levels.reshape(levels.shape[0], -1)
+            return cv2.multiply(flat, 1.0 / LINEAR_LEVELS, dtype=cv2.CV_32F,
+                                dst=self._buffer("linear", channels=3).reshape(flat.shape)).reshape(levels.shape)
+        return cv2.LUT(img, self._decode, dst=self._buffer("linear", channels=3))
 
-    def _encode(self, lin: np.ndarray) -> np.ndarray:
-        return encode_linear(lin, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
+    def _add_matrix(self, run: _AffineRun, M: np.ndarray) -> None:
+        """A colour mix M after the run: C <- M C, o <- M o."""
+        run.matrix = M if run.matrix is None else M @ run.matrix
+        if run.overlay is not None:
+            run.overlay = cv2.transform(run.overlay, M.astype(np.float32))
+
+    def _add_gain(self, run: _AffineRun, gain: float) -> None:
+        """A uniform gain after the run: f <- gain f, o <- gain o."""
+        run.gain *= gain
+        if run.overlay is not None:
+            run.overlay *= np.float32(gain)
+
+    def _add_gradient(self, run: _AffineRun, ev: float) -> None:
+        """A gradient after the run: f <- g f, o <- g o (g = :meth:`gradient_map`, on the overlay grid for o)."""
+        run.evs += (ev,)
+        if run.overlay is not None:
+            run.overlay *= self._coarse_gradient(ev)[..., None]
+
+    def _add_overlay(self, run: _AffineRun, overlay: np.ndarray | None) -> None:
+        """Radiance added after the run (on the overlay grid): o <- o + overlay."""
+        if overlay is not None:
+            run.overlay = overlay if run.overlay is None else cv2.add(run.overlay, overlay)
+
+    def _run_parts(self, run: _AffineRun) -> tuple[np.ndarray | None, np.ndarray | float, np.ndarray | None]:
+        """The run as (matrix or None, factor f: a full-resolution map or a number, o / f full-resolution or
+        None), with the uniform gain folded into the matrix where there is one and into f otherwise; f's
+        maps are kept per (gain, EVs)."""
+        matrix, gain = run.matrix, run.gain
+        if matrix is not None:
+            matrix, gain = (gain * matrix).astype(np.float32), 1.0
+        factor: np.ndarray | float = gain
+        coarse = np.float32(gain)
+        if run.evs:
+            key = (gain, run.evs)
+            if key not in self._gain_maps:
+                m = np.full(self.shape, gain, dtype=np.float64)
+                for ev in run.evs:
+                    m *= self._gradient(ev)
+                self._gain_maps[key] = m.astype(np.float32)
+            factor = self._gain_maps[key]
+            coarse = gain * np.prod([self._coarse_gradient(ev) for ev in run.evs], axis=0)[..., None]
+        overlay = None
+        if run.overlay is not None:
+            h, w = self.camera.height_px, self.camera.width_px
+            small = (run.overlay / coarse).astype(np.float32)
+            overlay = cv2.resize(small, (w, h), dst=self._buffer("overlay", channels=3), interpolation=cv2.INTER_LINEAR)
+        return matrix, factor, overlay
+
+    def _mixed(self, lin: np.ndarray, matrix: np.ndarray | None) -> np.ndarray:
+        """C lin, into the other of two kept buffers (lin itself when C is None)."""
+        if matrix is None:
+            return lin
+        other = "mixed" if lin is not self._buffers.get("mixed") else "linear"
+        return cv2.transform(lin, matrix, dst=self._buffer(other, channels=3))
+
+    def _concrete(self, lin: np.ndarray, run: _AffineRun) -> np.ndarray:
+        """The linear image with the run applied: f (C lin + o / f)."""
+        if run.empty:
+            return lin
+        matrix, factor, overlay = self._run_parts(run)
+        lin = self._mixed(lin, matrix)
+        if overlay is not None:
+            lin = cv2.add(lin, overlay, dst=lin)
+        if isinstance(factor, np.ndarray):
+            return cv2.multiply(lin, factor, dst=lin)
+        if factor != 1.0:
+            lin *= np.float32(factor)
+        return lin
+
+    def _encoded(self, img: np.ndarray, *, lin: np.ndarray | None, levels: np.ndarray | None,
+                 run: _AffineRun) -> np.ndarray:
+        """The 8-bit image of whichever domain holds the frame (float32 ``lin`` with ``run`` still to apply,
+        16-bit ``levels`` or ``img``); the run's factor f goes into the encode's quantising multiply."""
+        if lin is None:
+            return img if levels is None else encode_levels(levels)
+        matrix, factor, overlay = self._run_parts(run)
+        lin = self._mixed(lin, matrix)
+        if overlay is not None:
+            lin = cv2.add(lin, overlay, dst=lin)
+        return encode_linear(lin, factor=factor, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
 
     def _gain_lut(self, gain: float) -> np.ndarray:
         if gain not in self._luts:
             self._luts[gain] = gain_lut(gain)
         return self._luts[gain]
 
-    def _dim(self, lin: np.ndarray) -> np.ndarray:
-        f, d = self.imaging.dim_light_fraction, self.imaging.dim_desaturation
-        w = np.array([0.2126, 0.7152, 0.0722])       # Rec. 709 luminance of linear sRGB
-        M = f * ((1.0 - d) * np.eye(3) + d * np.outer(np.ones(3), w))
-        return cv2.transform(lin, M.astype(np.float32))
+    # --- conditions ----------------------------------------------------------------------------
 
-    def gradient_map(self, ev: float) -> np.ndarray:
-        """(H, W, 3) float32 gain 2**(ev * r), r = 0 at one image edge and 1 at the opposite one."""
+    def _dim_matrix(self) -> np.ndarray:
+        """dim's colour mix on linear light: f ((1 - d) I + d 1 w^T), w the Rec. 709 luminance of linear sRGB."""
+        f, d = self.imaging.dim_light_fraction, self.imaging.dim_desaturation
+        w = np.array([0.2126, 0.7152, 0.0722])
+        return f * ((1.0 - d) * np.eye(3) + d * np.outer(np.ones(3), w))
+
+    def _gradient_at(self, ev: float, *, u_px: np.ndarray, v_px: np.ndarray) -> np.ndarray:
+        """(len(v), len(u)) float64 gain 2**(ev * r) at the continuous pixel coordinates u, v; r = 0 at one image
+        edge and 1 at the opposite one."""
         h, w = self.camera.height_px, self.camera.width_px
         th = math.radians(self.imaging.gradient_direction_deg)
-        u = np.arange(w, dtype=np.float64) + 0.5 - w / 2.0
-        v = np.arange(h, dtype=np.float64) + 0.5 - h / 2.0
-        proj = np.cos(th) * u[None, :] + np.sin(th) * v[:, None]
+        proj = np.cos(th) * (u_px[None, :] - w / 2.0) + np.sin(th) * (v_px[:, None] - h / 2.0)
         extent = abs(np.cos(th)) * w / 2.0 + abs(np.sin(th)) * h / 2.0
-        r = (proj / extent + 1.0) / 2.0
-        g = (2.0 ** (ev * r)).astype(np.float32)
+        return 2.0 ** (ev * (proj / extent + 1.0) / 2.0)
+
+    def gradient_map(self, ev: float) -> np.ndarray:
+        """(H, W, 3) float32 gain 2**(ev * r) at the pixel centres (:meth:`_gradient_at`)."""
+        h, w = self.camera.height_px, self.camera.width_px
+        g = self._gradient_at(ev, u_px=np.arange(w) + 0.5, v_px=np.arange(h) + 0.5).astype(np.float32)
         return np.repeat(g[:, :, None], 3, axis=2)
 
     def _gradient(self, ev: float) -> np.ndarray:
         if ev not in self._gradients:
             self._gradients[ev] = self.gradient_map(ev)
         return self._gradients[ev]
+
+    def _coarse_gradient(self, ev: float) -> np.ndarray:
+        """(hc, wc) float32 :meth:`_gradient_at` on the overlay grid, kept."""
+        key = f"coarse_gradient_{ev!r}"
+        if key not in self._buffers:
+            uc, vc = self._coarse_centres(step_px=OVERLAY_GRID_PX)
+            self._buffers[key] = self._gradient_at(ev, u_px=uc, v_px=vc).astype(np.float32)
+        return self._buffers[key]
 
     def _coarse_centres(self, *, step_px: int, pad_cells: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Coarse-grid pixel centres 8i+4 (for step 8) along u (wc,) and v (hc,), continuous coordinates.
@@ -398,17 +505,18 @@ class ImagingPipeline:
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
         return d
 
-    def _glare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
+    def glare_overlay(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
+        """(hc, wc, 3) float32 linear radiance of the glare on the overlay grid (OVERLAY_GRID_PX), interpolated from
+        the GLARE_GRID_PX grid (both grids' cells are centred on pixel centres: one bilinear resize maps one onto
+        the other)."""
         im = self.imaging
         mirror = self.sun_dir_runway * np.array([1.0, 1.0, -1.0])      # the sun reflected in the ground plane
         d = self._coarse_rays(step_px=GLARE_GRID_PX, R_cam_to_runway=R_cam_to_runway)
         ang = np.arccos(np.clip(d @ mirror, -1.0, 1.0))
         ground = np.clip(d[..., 2] / 0.01, 0.0, 1.0)                    # only rays that hit the ground (z down)
         lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
-        coarse = (lobe[..., None] * GLARE_TINT).astype(np.float32)
-        full = cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), dst=self._buffer("overlay", channels=3),
-                          interpolation=cv2.INTER_LINEAR)
-        return cv2.add(lin, full, dst=lin)
+        hc, wc = (n // OVERLAY_GRID_PX for n in (self.camera.height_px, self.camera.width_px))
+        return cv2.resize((lobe[..., None] * GLARE_TINT).astype(np.float32), (wc, hc), interpolation=cv2.INTER_LINEAR)
 
     def sun_image_px(self, *, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray | None, float]:
         """The sun's pixel position (None if behind the camera) and a flare visibility 0..1.
@@ -427,14 +535,21 @@ class ImagingPipeline:
         ang = math.degrees(math.acos(float(np.clip(ray @ s_cam / np.linalg.norm(ray), -1.0, 1.0))))
         return uv, max(0.0, 1.0 - ang / self.imaging.flare_falloff_deg)
 
-    def flare_map(self, *, R_cam_to_runway: np.ndarray, out: np.ndarray | None = None) -> np.ndarray | None:
-        """(H, W, 3) float32 linear radiance of the flare (into ``out`` if given), or None when the sun is too far
-        out of view."""
+    def flare_map(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray | None:
+        """(H, W, 3) float32 linear radiance of the flare, or None when the sun is too far out of view."""
+        coarse = self.flare_overlay(R_cam_to_runway=R_cam_to_runway)
+        if coarse is None:
+            return None
+        return cv2.resize(coarse, (self.camera.width_px, self.camera.height_px), interpolation=cv2.INTER_LINEAR)
+
+    def flare_overlay(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray | None:
+        """(hc, wc, 3) float32 linear radiance of the flare on the overlay grid (OVERLAY_GRID_PX), or None when
+        the sun is too far out of view."""
         sun_uv, vis = self.sun_image_px(R_cam_to_runway=R_cam_to_runway)
         if sun_uv is None or vis <= 0.0:
             return None
         h, w = self.camera.height_px, self.camera.width_px
-        uc, vc = (c.astype(np.float32) for c in self._coarse_centres(step_px=FLARE_GRID_PX))
+        uc, vc = (c.astype(np.float32) for c in self._coarse_centres(step_px=OVERLAY_GRID_PX))
         diag = math.hypot(w, h)
         centre = np.array([w / 2.0, h / 2.0])
         acc = np.zeros((vc.size, uc.size, 3), dtype=np.float32)
@@ -467,11 +582,7 @@ class ImagingPipeline:
             else:
                 prof = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
             add(win, np.float32(strength * g.weight) * prof.astype(np.float32), g.rgb)
-        return cv2.resize(acc, (w, h), dst=out, interpolation=cv2.INTER_LINEAR)
-
-    def _lens_flare(self, lin: np.ndarray, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
-        flare = self.flare_map(R_cam_to_runway=R_cam_to_runway, out=self._buffer("overlay", channels=3))
-        return lin if flare is None else cv2.add(lin, flare, dst=lin)
+        return acc
 
     def _camera_pose_at(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Camera pose ``dt_s`` after the state's time, extrapolated at constant body rates and velocity."""
@@ -511,42 +622,61 @@ class ImagingPipeline:
         return x0[..., 0] / z - 0.5, x0[..., 1] / z - 0.5
 
     def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The exposure's sweep, at full resolution.
+        """The exposure's sweep, on the padded coarse grid.
 
-        Returns M and D = B - A, two (H, W, 2) float32 maps (pixel-index units, x then y), where A and B are
-        where a pixel looks at the start and at the end of the exposure (:meth:`warp_to_mid_exposure`) and
-        M = (A + B) / 2 is where it looks at mid-exposure, computed on the coarse grid and interpolated; and
-        an (H,) bound on |D| per row (the larger of the two coarse rows around it: interpolation does not
-        exceed it).  M and D are views of kept buffers, overwritten by the next call.
+        Returns M and D = B - A, two (hc', wc', 2) float32 fields (pixel-index units, x then y) on the
+        :meth:`_coarse_pixels` grid padded by MOTION_GRID_PAD_CELLS cells, where A and B are where a pixel
+        looks at the start and at the end of the exposure (:meth:`warp_to_mid_exposure`) and M = (A + B) / 2
+        is where it looks at mid-exposure; and an (H,) bound on |D| per image row (the larger of the two
+        coarse rows around it: interpolation does not exceed it).
 
-        The coarse grid is padded by p = MOTION_GRID_PAD_CELLS cells on every side and resized onto the padded
-        full grid,
-
-            full(j) = coarse((j + 1/2) / s - 1/2),   j = 0 .. (n + 2p) s - 1,   image pixel j - p s
-
-        (s = MOTION_GRID_PX, n coarse cells across), whose image window [p s, p s + W) never reaches resize's
-        clamped border: M, a field near the identity, interpolates as it is (absolute, no per-pixel grid to
-        add), to the pixel centres of any image size.
+        The full-resolution fields are their bilinear interpolation (:meth:`_full_rows`), which is linear:
+        the interpolation of M + c D is M + c D of the interpolations, so each map the blur remaps along is
+        interpolated from one coarse field, without full-resolution M and D.
         """
         half = self.imaging.motion_blur_exposure_s / 2.0
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
         bx, by = self.warp_to_mid_exposure(state=state, dt_s=half, pad_cells=MOTION_GRID_PAD_CELLS)
         s = MOTION_GRID_PX
         gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5   # pixel-index units, padded
-        h, w = self.camera.height_px, self.camera.width_px
-        size = (ax.shape[1] * s, ax.shape[0] * s)                     # the padded full grid (W', H')
+        h = self.camera.height_px
         mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1).astype(np.float32)
         sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
         coarse_row = np.sqrt(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2, axis=1))
         below = np.searchsorted(gy, np.arange(h), side="right") - 1        # padded coarse row at or above
         row_bound = np.maximum(coarse_row[below], coarse_row[below + 1])
-        o = MOTION_GRID_PAD_CELLS * s
-        window = (slice(o, o + h), slice(o, o + w))
-        mid_full = cv2.resize(mid, size, dst=self._buffer("blur_mid", channels=2, size=size),
-                              interpolation=cv2.INTER_LINEAR)
-        sweep_full = cv2.resize(sweep, size, dst=self._buffer("blur_sweep", channels=2, size=size),
-                                interpolation=cv2.INTER_LINEAR)
-        return mid_full[window], sweep_full[window], row_bound
+        return mid, sweep, row_bound
+
+    def _coarse_index_grid(self) -> np.ndarray:
+        """(hc', wc', 2) float32 pixel-index coordinates of the padded coarse cell centres: interpolated
+        (:meth:`_full_rows`) they give each pixel's own (x, y), the identity map of cv2.remap."""
+        key = "coarse_index_grid"
+        if key not in self._buffers:
+            uc, vc = self._coarse_centres(step_px=MOTION_GRID_PX, pad_cells=MOTION_GRID_PAD_CELLS)
+            uu, vv = np.meshgrid(uc - 0.5, vc - 0.5)
+            self._buffers[key] = np.stack([uu, vv], axis=-1).astype(np.float32)
+        return self._buffers[key]
+
+    def _full_rows(self, coarse: np.ndarray, *, start: int, stop: int) -> np.ndarray:
+        """Image rows start..stop-1 of a padded coarse field interpolated to full resolution, (stop - start, W, 2):
+
+            full(j) = coarse((j + 1/2) / s - 1/2),   j = 0 .. (n + 2p) s - 1,   image pixel j - p s
+
+        (s = MOTION_GRID_PX, n coarse cells across, p = MOTION_GRID_PAD_CELLS), whose image window never
+        reaches resize's clamped border.  Only the coarse rows these image rows interpolate between are
+        resized (the scale stays s, so each row's weights are those of the whole field's resize); a view of a
+        kept buffer, overwritten by the next call.
+        """
+        s, o = MOTION_GRID_PX, MOTION_GRID_PAD_CELLS * MOTION_GRID_PX
+        first = (start + o + 0.5) / s - 0.5                 # coarse row coordinate of the first and last rows
+        last = (stop - 1 + o + 0.5) / s - 0.5
+        j0, j1 = int(math.floor(first)), min(int(math.floor(last)) + 2, coarse.shape[0])
+        rows = j1 - j0
+        size = (coarse.shape[1] * s, rows * s)
+        buf = self._buffer("blur_rows", channels=2, size=(coarse.shape[1] * s, coarse.shape[0] * s))
+        full = cv2.resize(coarse[j0:j1], size, dst=buf[:rows * s], interpolation=cv2.INTER_LINEAR)
+        r = start + o - j0 * s
+        return full[r:r + stop - start, o:o + self.camera.width_px]
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
@@ -561,14 +691,6 @@ class ImagingPipeline:
             buf = np.empty((h, w, channels), dtype=dtype)
             self._buffers[name] = buf
         return buf
-
-    def _pixel_grid(self) -> np.ndarray:
-        """(H, W, 2) float32: each pixel's own (x, y), the identity map of cv2.remap."""
-        if "grid" not in self._buffers:
-            h, w = self.camera.height_px, self.camera.width_px
-            xx, yy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-            self._buffers["grid"] = np.dstack([xx, yy])
-        return self._buffers["grid"]
 
     def blur_levels(self, row_bound_px: np.ndarray) -> list[tuple[int, int]]:
         """The rows [start, stop) that level l = 1, 2, ... of the doubling covers.
@@ -661,30 +783,30 @@ class ImagingPipeline:
     def _doubling(self, rgba: np.ndarray, *, mid: np.ndarray, sweep: np.ndarray,
                   bands: list[tuple[int, int]]) -> np.ndarray:
         """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
-        or 16-bit levels), along :meth:`blur_fields`' M and D: the blurred rows of the outer band, (b - a, W, 4),
-        in a kept buffer of ``rgba``'s depth."""
-        (a, b), grid = bands[0], self._pixel_grid()
+        or 16-bit levels), along :meth:`blur_fields`' coarse M and D: the blurred rows of the outer band,
+        (b - a, W, 4), in a kept buffer of ``rgba``'s depth.  Each remap's map is interpolated straight from
+        one coarse field (M + s0 D, M + (s0 + 1/2) D, then grid + D / 2**l)."""
+        (a, b) = bands[0]
         levels = np.zeros(b - a, dtype=np.float32)           # how many levels each row of the band gets
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
         s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
         depth = rgba.dtype
-        xy = self._buffer("map", channels=2)[:b - a]
         warped = self._buffer(f"warped_{depth.name}", channels=4, dtype=depth)
         acc = self._buffer(f"acc_{depth.name}", channels=4, dtype=depth)[:b - a]   # row j is image row a + j
-        d_band, m_band = sweep[a:b], mid[a:b]
-        # xy = M + s0 D, over each run of rows with one s0 (the bands' edges bound a few runs)
+        # the first level over each run of rows with one s0 (the bands' edges bound a few runs)
         edges = np.flatnonzero(np.diff(s0)) + 1
         for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]):
-            cv2.scaleAdd(d_band[r0:r1], float(s0[r0]), m_band[r0:r1], dst=xy[r0:r1])
-        cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=acc, borderMode=cv2.BORDER_REPLICATE)
-        cv2.scaleAdd(d_band, 0.5, xy, dst=xy)
-        cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=warped[:b - a], borderMode=cv2.BORDER_REPLICATE)
+            c = float(s0[r0])
+            for offset, dst in ((c, acc), (c + 0.5, warped)):
+                xy = self._full_rows(cv2.scaleAdd(sweep, offset, mid), start=a + r0, stop=a + r1)
+                cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=dst[r0:r1], borderMode=cv2.BORDER_REPLICATE)
         cv2.addWeighted(acc, 0.5, warped[:b - a], 0.5, 0.0, dst=acc)
+        grid = self._coarse_index_grid() - np.array([0.0, a], dtype=np.float32)   # acc's own rows (y - a)
         for level, (start, stop) in enumerate(bands[1:], start=2):
             rows = slice(start - a, stop - a)                # in the band's own row numbers
-            cv2.scaleAdd(sweep[start:stop], 0.5 ** level, grid[rows], dst=xy[rows])
-            cv2.remap(acc, xy[rows], None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
+            xy = self._full_rows(cv2.scaleAdd(sweep, 0.5 ** level, grid), start=start, stop=stop)
+            cv2.remap(acc, xy, None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
             cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
         return acc
 
