@@ -1,5 +1,6 @@
 """The colour-marker detector on the project's renderer: approach and flare, every imaging condition, the hint,
 border-cut markers.  All at the default 640x480 (marker size in pixels is what the checks are about)."""
+import math
 from pathlib import Path
 
 import cv2
@@ -135,3 +136,60 @@ def test_border_cut_marker_gives_no_biased_centre(detector):
     assert not any(d.color == "yellow" for d in dets)
     assert rejected.get("border", 0) >= 1
     assert any(d.color == "blue" for d in dets)           # the whole marker on the other side is still found
+
+
+def _lens_flare_tracking_frames(seed: int):
+    """Lens-flare frames at 80-160 m with the hint a tracking filter gives (1 m, 0.5 deg off): (frame, truths, hint)."""
+    sc = load_scenario(ROOT / "scenarios" / "conditions" / "lens_flare.toml")
+    rng = np.random.default_rng(seed)
+    out = []
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(seed)) as r:
+        for d in (80.0, 100.0, 130.0, 160.0):
+            st = glide_path_state(sc, distance_m=d, rng=rng)
+            fr = r.render(st)
+            hint = predicted_hint(sc, st, position_error_m=rng.normal(0, 1.0, 3), attitude_error_deg=0.5, rng=rng)
+            out.append((fr, frame_truths(sc, fr), hint))
+    return out
+
+
+def test_surround_rescue_finds_markers_under_coloured_ghosts(detector):
+    """Red ghosts move the blue markers' hue out of range and merge with the red markers' blobs; with predicted
+    positions, their colour relative to the surround (vision.detector.SurroundParams) finds them, centred on the
+    truth, where the colour masks alone do not."""
+    from dataclasses import replace
+    sp = detector.params.surround
+    off = MarkerDetector(params=replace(detector.params, surround=replace(sp, enabled=False)))
+    found_on = found_off = total = fp = 0
+    errs = []
+    for fr, truths, hint in _lens_flare_tracking_frames(4):
+        dets = detector.detect(fr.image_rgb, hint=hint)
+        s_on, s_off = score_image(dets, truths), score_image(off.detect(fr.image_rgb, hint=hint), truths)
+        total += sum(t.scored for t in truths)
+        found_on += sum(f for t, f in zip(truths, s_on.found) if t.scored)
+        found_off += sum(f for t, f in zip(truths, s_off.found) if t.scored)
+        fp += s_on.n_false_positives
+        for d in dets:
+            if d.score == sp.score:                    # a rescued marker
+                t = next(t for t in truths if t.color == d.color)
+                errs.append(math.hypot(d.u_px - t.u_px, d.v_px - t.v_px))
+    # measured: 16 of 16 with it, 8 of 16 without; the 8 rescued centres 0.03-0.62 px off the truth
+    assert total == 16 and found_on == total and found_off <= total - 6, (found_on, found_off, total)
+    assert fp == 0
+    assert len(errs) >= 6 and max(errs) < 1.0, errs
+
+
+def test_surround_rescue_finds_nothing_where_no_marker_is(detector):
+    """The predictions moved three windows to the right, onto bare ground under the same ghosts: no blob relative
+    to the surround passes there (every detection returned is a marker some merged window still holds)."""
+    from dataclasses import replace
+    rescued = 0
+    for seed in (0, 4):
+        for fr, truths, hint in _lens_flare_tracking_frames(seed):
+            moved = replace(hint, predicted=tuple(
+                replace(p, u_px=p.u_px + 3 * (hint.search_radius_factor * p.radius_px + hint.search_margin_px))
+                for p in hint.predicted))
+            dets, rejected = detector.detect_with_rejections(fr.image_rgb, hint=moved)
+            rescued += sum(d.score == detector.params.surround.score for d in dets)
+            assert score_image(dets, truths).n_false_positives == 0
+            assert rejected.get("surround", 0) >= 1           # the rescue ran and found nothing
+    assert rescued == 0

@@ -18,6 +18,14 @@ import numpy as np
 from sim.camera_params import CameraParams
 
 
+def srgb_decode_lut() -> np.ndarray:
+    """(256,) float32 linear radiance (of white: 1) of each 8-bit sRGB code, the exact curve (IEC 61966-2-1:
+    c / 12.92 up to 0.04045, ((c + 0.055) / 1.055)**2.4 above): the sensor's transfer curve, which the renderer
+    encodes and vision decodes."""
+    c = np.arange(256, dtype=np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
 def gl_pose_from_cv(R_cam_to_world: np.ndarray, p_cam_world_m: np.ndarray) -> np.ndarray:
     """4x4 OpenGL camera pose (camera-to-world) from an OpenCV camera pose.
 

@@ -29,7 +29,10 @@ written by ``python -m vision.calibrate``):
       veiling glare over paint): the blob's mean saturation must exceed the
       saturation of a ring around it by ``min_sat_contrast``.
     * With a :class:`DetectionHint` carrying predicted pixel positions, only
-      windows around them are searched.
+      windows around them are searched.  A predicted marker no colour mask
+      gave a blob for is looked for once more by its colour relative to its
+      surround (linear radiance minus the local median), where an additive
+      cast such as a lens-flare ghost cancels (:class:`SurroundParams`).
 """
 from __future__ import annotations
 
@@ -45,6 +48,7 @@ import numpy as np
 from scipy.special import ndtri
 
 from sim.messages import MarkerDetection
+from vision.camera_model import srgb_decode_lut
 
 COLORS = ("yellow", "blue", "green", "red")
 DEFAULT_THRESHOLDS_PATH = Path(__file__).with_name("color_thresholds.json")
@@ -220,9 +224,50 @@ class HysteresisParams:
 
 
 @dataclass(frozen=True)
+class SurroundParams:
+    """A predicted marker the colour masks missed, looked for by its colour relative to its surround.
+
+    Only in tracking windows (a hint with predicted positions, the camera and the attitude), for each predicted
+    marker no blob of its colour was found for.  An additive cast (a lens-flare ghost, the sun's halo, a glare
+    veil) adds the same radiance to a marker and to the ground around it, so the difference of their linear
+    radiances,
+
+        d = L - L_s,    L_s = the per-channel median of L over a square of side k,
+
+    keeps the paint's hue where the pixel's own hue has left its range (blue paint under a red ghost reads
+    purple) or where the colour mask merges the marker with the tinted ground around it (a red marker inside a
+    red ghost).  A flat marker (2 b_exp tall) covers less than half of any k x k square once k exceeds
+    ``median_minor_k`` expected semi-minor axes, so L_s is its surround's.  Paint against gray ground both adds
+    and absorbs (one channel of d above 0, another below); the edge of a cast, white paint, a shadow or a stain
+    moves every channel the same way, and ``sign_frac`` rejects them.  A blob of d that passes must have the
+    expected ground-disc shape and size (:class:`EllipseCheckParams`) and lie within the prediction's window.
+    """
+
+    enabled: bool = True
+    min_radius_px: float = 6.0      # px, range 0-50: only predictions at least this large (a 5 m marker within
+                                    # about 220 m at 640x480 and 60 deg): on the far 2-3 px markers of vision/nominal
+                                    # (450-550 m) the surround's blobs were grass and noise 2-9 px off the prediction
+                                    # (88 rescues; the estimate's error at 50 m height 0.5 -> 2.0 m)
+    median_min_px: int = 7          # px, odd, range 3-63: the surround's square side k at least this ...
+    median_minor_k: float = 4.0     # ... and above this many expected semi-minor axes (range 4-8) ...
+    median_max_px: int = 31         # ... and at most this (px, odd; range 7-63)
+    chroma_noise_k: float = 5.0     # chroma of d (max - min over the channels) at least this many times its robust
+                                    # noise in the window (1.4826 MAD of horizontal differences / sqrt 2) ...
+    min_chroma_lin: float = 0.03    # ... and at least this much linear radiance (white: 1; range 0-1)
+    sign_frac: float = 0.15         # one channel of d above +sign_frac x its chroma and another below -sign_frac x
+                                    # it (range 0-0.5)
+    min_major_frac: float = 0.8     # the blob's semi-major at least this fraction of the predicted one (range 0-1):
+                                    # a fragment's centre is biased (renderer lens flare, 80-160 m: rescued blobs of
+                                    # 0.99-1.14 x the prediction lay 0.03-0.8 px off the truth, two of 0.64-0.66 x
+                                    # lay 2.6 and 7.3 px off along the major axis)
+    score: float = 0.3              # the detection's score (normal detections score 0.5-1)
+
+
+@dataclass(frozen=True)
 class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
+    surround: SurroundParams = field(default_factory=SurroundParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -647,6 +692,14 @@ def _at_least(plane: np.ndarray, level: int) -> np.ndarray:
 
 
 @cache
+def _decode_lut() -> np.ndarray:
+    """The camera's sRGB decode table (:func:`vision.camera_model.srgb_decode_lut`), read-only, shared."""
+    lut = srgb_decode_lut()
+    lut.flags.writeable = False
+    return lut
+
+
+@cache
 def _hue_lut(rng_: ColorRange) -> np.ndarray:
     """(256,) uint8, read-only (one table per range, shared): 255 for the hues inside ``rng_``, else 0."""
     hue = np.arange(U8_LEVELS)
@@ -763,6 +816,8 @@ class _Region:
     y1: int
     colors: tuple[str, ...]
     radii_px: tuple[tuple[str, float], ...] = ()   # predicted semi-major axis per colour (absent: unknown)
+    predicted: tuple[tuple["PredictedMarker", float], ...] = ()   # the predictions in it, each with its window's
+                                                                 # half-width (px)
 
     def radius_px(self, color: str) -> float | None:
         return dict(self.radii_px).get(color)
@@ -971,7 +1026,82 @@ class MarkerDetector:
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             self._test_contours(mask, origin=origin, test=test, color=color, reject=count)
+        if self.params.surround.enabled and camera is not None and R_cam_to_runway is not None:
+            for pred, half_px in region.predicted:
+                if pred.radius_px < self.params.surround.min_radius_px or any(
+                        d.color == pred.color and max(abs(d.u_px - pred.u_px), abs(d.v_px - pred.v_px)) <= half_px
+                        for d in found):
+                    continue
+                det = self._surround_rescue(img, pred=pred, half_px=half_px, origin=(x0, y0), camera=camera,
+                                            R_cam_to_runway=R_cam_to_runway, t_s=t_s)
+                if det is None:
+                    count("surround")          # no blob relative to the surround either
+                else:
+                    found.append(det)
         return found
+
+    def _surround_rescue(self, img: np.ndarray, *, pred: "PredictedMarker", half_px: float, origin: tuple[int, int],
+                         camera, R_cam_to_runway: np.ndarray, t_s: float) -> MarkerDetection | None:
+        """The blob of ``pred``'s colour relative to its surround (:class:`SurroundParams`) in the window of
+        ``half_px`` around the prediction, inside ``img`` (a crop of the frame at ``origin``); None if none passes."""
+        sp, bp = self.params.surround, self.params.blob
+        shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=pred.u_px, v_px=pred.v_px)
+        if shape is None:
+            return None
+        k = int(min(max(sp.median_min_px, 2 * math.floor(sp.median_minor_k * shape[0] * pred.radius_px / 2.0) + 1),
+                    sp.median_max_px))
+        k += 1 - k % 2
+        h, w = img.shape[:2]
+        cx, cy = pred.u_px - origin[0], pred.v_px - origin[1]          # the prediction in img's pixels
+        X0, Y0 = max(int(cx - half_px), 0), max(int(cy - half_px), 0)
+        X1, Y1 = min(int(cx + half_px) + 1, w), min(int(cy + half_px) + 1, h)
+        if X1 - X0 < 3 or Y1 - Y0 < 3:
+            return None
+        crop = np.ascontiguousarray(img[Y0:Y1, X0:X1])
+        decode = _decode_lut()
+        d = cv2.subtract(cv2.LUT(crop, decode), cv2.LUT(cv2.medianBlur(crop, k), decode))
+        r, g, b = (cv2.extractChannel(d, i) for i in range(3))
+        d_max, d_min = cv2.max(cv2.max(r, g), b), cv2.min(cv2.min(r, g), b)
+        chroma = cv2.subtract(d_max, d_min)
+        if chroma.shape[1] < 2:
+            return None
+        noise = 1.4826 * float(np.median(np.abs(np.diff(chroma, axis=1)))) / math.sqrt(2.0)
+        # hue of d: that of d - min(d) >= 0 (a common offset of the channels leaves the hue), degrees -> 0-255
+        hue_deg = cv2.cvtColor(cv2.subtract(d, cv2.merge([d_min, d_min, d_min])), cv2.COLOR_RGB2HSV)[..., 0]
+        hue = np.floor(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
+        cal = self.thresholds.blob[pred.color]
+        in_hue = _hue_lut(cal)[hue] > 0
+        thr = max(sp.chroma_noise_k * noise, sp.min_chroma_lin)
+        mask = (in_hue & (chroma >= thr) & (d_max >= sp.sign_frac * chroma)
+                & (d_min <= -sp.sign_frac * chroma)).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        best, best_mass = None, 0.0
+        for i in range(1, n):
+            bx, by, bw, bh, area = (int(v) for v in stats[i])
+            if area < bp.min_area_px or bx == 0 or by == 0 or bx + bw == mask.shape[1] or by + bh == mask.shape[0]:
+                continue
+            blob = (labels[by:by + bh, bx:bx + bw] == i).astype(np.uint8)
+            ell = _moment_ellipse(cv2.moments(blob, binaryImage=True))
+            if ell is None:
+                continue
+            ex, ey, a, bb, ang = ell
+            if not (bp.fill_lo <= area / (math.pi * a * bb) <= bp.fill_hi) or bb / a < bp.min_axis_ratio:
+                continue
+            if a < sp.min_major_frac * pred.radius_px:
+                continue
+            u, v = ex + bx + 0.5 + X0 + origin[0], ey + by + 0.5 + Y0 + origin[1]
+            if self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=bb, ang=ang,
+                                      radius_px=pred.radius_px, a_size=a):
+                continue
+            mass = float(cv2.sumElems(chroma[by:by + bh, bx:bx + bw] * blob)[0])
+            if mass > best_mass:
+                u, v = _coverage_weighted_centre(chroma[by:by + bh, bx:bx + bw], blob=blob, base=0.0,
+                                                 origin=(bx + X0 + origin[0], by + Y0 + origin[1]), fallback=(u, v))
+                best, best_mass = (u, v, a), mass
+        if best is None:
+            return None
+        return MarkerDetection(color=pred.color, u_px=best[0], v_px=best[1], radius_px=float(best[2]), score=sp.score,
+                               t_s=t_s)
 
     @staticmethod
     def _test_contours(mask: np.ndarray, *, origin: tuple[int, int], test, color: str, reject) -> None:
@@ -1009,7 +1139,7 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
         x0, y0 = int(max(p.u_px - r, 0)), int(max(p.v_px - r, 0))
         x1, y1 = int(min(p.u_px + r + 1, W)), int(min(p.v_px + r + 1, H))
         if x1 > x0 and y1 > y0:
-            boxes.append([x0, y0, x1, y1, {p.color}, [(p.color, p.radius_px)]])
+            boxes.append([x0, y0, x1, y1, {p.color}, [(p.color, p.radius_px)], [(p, r)]])
     # merge overlapping windows so a blob is never cut by a window seam inside another window
     merged = True
     while merged:
@@ -1019,18 +1149,18 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
                 a, b = boxes[i], boxes[j]
                 if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
                     boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]), a[4] | b[4],
-                                a[5] + b[5]]
+                                a[5] + b[5], a[6] + b[6]]
                     del boxes[j]
                     merged = True
                     break
             if merged:
                 break
     out = []
-    for x0, y0, x1, y1, colors, radii in boxes:
+    for x0, y0, x1, y1, colors, radii, predicted in boxes:
         # a colour predicted twice in one merged window (6 or 8 markers): no size test for it (shape still tested)
         names = [c for c, _ in radii]
         unique = tuple((c, r) for c, r in radii if names.count(c) == 1)
-        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), unique))
+        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), unique, tuple(predicted)))
     return out
 
 

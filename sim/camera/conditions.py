@@ -57,7 +57,7 @@ import cv2
 import numpy as np
 
 from sim.camera_params import ImagingParams
-from vision.camera_model import PinholeCamera
+from vision.camera_model import PinholeCamera, srgb_decode_lut
 
 SRGB_KNEE_LINEAR = 0.0031308
 LINEAR_LEVELS = 65535        # linear radiance is quantised to 16 bits before the 8-bit sRGB encode
@@ -92,11 +92,6 @@ def rotation_from_vector(w: np.ndarray) -> np.ndarray:
         return np.eye(3) + skew(w)
     k = skew(np.asarray(w) / th)
     return np.eye(3) + math.sin(th) * k + (1.0 - math.cos(th)) * (k @ k)
-
-
-def srgb_decode_lut() -> np.ndarray:
-    c = np.arange(256, dtype=np.float64) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
 def srgb_encode_codes(lin: np.ndarray) -> np.ndarray:
