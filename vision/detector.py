@@ -1066,9 +1066,10 @@ class MarkerDetector:
         if chroma.shape[1] < 2:
             return None
         noise = 1.4826 * float(np.median(np.abs(np.diff(chroma, axis=1)))) / math.sqrt(2.0)
-        # hue of d: that of d - min(d) >= 0 (a common offset of the channels leaves the hue), degrees -> 0-255
+        # hue of d: that of d - min(d) >= 0 (a common offset of the channels leaves the hue), in degrees, to the
+        # 0-255 scale of the calibrated ranges as OpenCV's 8-bit HSV_FULL rounds it (360 degrees wrap to 0)
         hue_deg = cv2.cvtColor(cv2.subtract(d, cv2.merge([d_min, d_min, d_min])), cv2.COLOR_RGB2HSV)[..., 0]
-        hue = np.floor(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
+        hue = np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
         cal = self.thresholds.blob[pred.color]
         in_hue = _hue_lut(cal)[hue] > 0
         thr = max(sp.chroma_noise_k * noise, sp.min_chroma_lin)
