@@ -260,6 +260,10 @@ class SurroundParams:
                                     # a fragment's centre is biased (renderer lens flare, 80-160 m: rescued blobs of
                                     # 0.99-1.14 x the prediction lay 0.03-0.8 px off the truth, two of 0.64-0.66 x
                                     # lay 2.6 and 7.3 px off along the major axis)
+    min_minor_frac: float = 0.8     # ... and its semi-minor at least this fraction of the expected one (range 0-1):
+                                    # a marker cut across its minor axis by an occluder has a biased centre too
+                                    # (measured b / b_expected: lens-flare rescues 0.93-2.0; vision/occluded_normal's
+                                    # rescues 0.98 and up, but for 4 of 19 at 0.45-0.62, half-hidden markers)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
 
 
@@ -1088,7 +1092,7 @@ class MarkerDetector:
             ex, ey, a, bb, ang = ell
             if not (bp.fill_lo <= area / (math.pi * a * bb) <= bp.fill_hi) or bb / a < bp.min_axis_ratio:
                 continue
-            if a < sp.min_major_frac * pred.radius_px:
+            if a < sp.min_major_frac * pred.radius_px or bb < sp.min_minor_frac * shape[0] * pred.radius_px:
                 continue
             u, v = ex + bx + 0.5 + X0 + origin[0], ey + by + 0.5 + Y0 + origin[1]
             if self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=bb, ang=ang,
