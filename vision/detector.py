@@ -819,12 +819,14 @@ class _Region:
     x1: int
     y1: int
     colors: tuple[str, ...]
-    radii_px: tuple[tuple[str, float], ...] = ()   # predicted semi-major axis per colour (absent: unknown)
     predicted: tuple[tuple["PredictedMarker", float], ...] = ()   # the predictions in it, each with its window's
                                                                  # half-width (px)
 
     def radius_px(self, color: str) -> float | None:
-        return dict(self.radii_px).get(color)
+        """The predicted semi-major axis of ``color`` here; None if it is not predicted here, or predicted twice
+        (6 or 8 markers in one merged window: no size test for it, the shape is still tested)."""
+        radii = [p.radius_px for p, _ in self.predicted if p.color == color]
+        return radii[0] if len(radii) == 1 else None
 
 
 class MarkerDetector:
@@ -1144,7 +1146,7 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
         x0, y0 = int(max(p.u_px - r, 0)), int(max(p.v_px - r, 0))
         x1, y1 = int(min(p.u_px + r + 1, W)), int(min(p.v_px + r + 1, H))
         if x1 > x0 and y1 > y0:
-            boxes.append([x0, y0, x1, y1, {p.color}, [(p.color, p.radius_px)], [(p, r)]])
+            boxes.append([x0, y0, x1, y1, {p.color}, [(p, r)]])
     # merge overlapping windows so a blob is never cut by a window seam inside another window
     merged = True
     while merged:
@@ -1154,18 +1156,15 @@ def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
                 a, b = boxes[i], boxes[j]
                 if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
                     boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]), a[4] | b[4],
-                                a[5] + b[5], a[6] + b[6]]
+                                a[5] + b[5]]
                     del boxes[j]
                     merged = True
                     break
             if merged:
                 break
     out = []
-    for x0, y0, x1, y1, colors, radii, predicted in boxes:
-        # a colour predicted twice in one merged window (6 or 8 markers): no size test for it (shape still tested)
-        names = [c for c, _ in radii]
-        unique = tuple((c, r) for c, r in radii if names.count(c) == 1)
-        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), unique, tuple(predicted)))
+    for x0, y0, x1, y1, colors, predicted in boxes:
+        out.append(_Region(x0, y0, x1, y1, tuple(c for c in COLORS if c in colors), tuple(predicted)))
     return out
 
 

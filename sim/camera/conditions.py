@@ -398,14 +398,19 @@ class ImagingPipeline:
         other = "mixed" if lin is not self._buffers.get("mixed") else "linear"
         return cv2.transform(lin, matrix, dst=self._buffer(other, channels=3))
 
-    def _concrete(self, lin: np.ndarray, run: _AffineRun) -> np.ndarray:
-        """The linear image with the run applied: f (C lin + o / f)."""
-        if run.empty:
-            return lin
+    def _before_factor(self, lin: np.ndarray, run: _AffineRun) -> tuple[np.ndarray, np.ndarray | float]:
+        """C lin + o / f (in a kept buffer) and the factor f still to apply (:meth:`_run_parts`)."""
         matrix, factor, overlay = self._run_parts(run)
         lin = self._mixed(lin, matrix)
         if overlay is not None:
             lin = cv2.add(lin, overlay, dst=lin)
+        return lin, factor
+
+    def _concrete(self, lin: np.ndarray, run: _AffineRun) -> np.ndarray:
+        """The linear image with the run applied: f (C lin + o / f)."""
+        if run.empty:
+            return lin
+        lin, factor = self._before_factor(lin, run)
         if isinstance(factor, np.ndarray):
             return cv2.multiply(lin, factor, dst=lin)
         if factor != 1.0:
@@ -418,10 +423,7 @@ class ImagingPipeline:
         16-bit ``levels`` or ``img``); the run's factor f goes into the encode's quantising multiply."""
         if lin is None:
             return img if levels is None else encode_levels(levels)
-        matrix, factor, overlay = self._run_parts(run)
-        lin = self._mixed(lin, matrix)
-        if overlay is not None:
-            lin = cv2.add(lin, overlay, dst=lin)
+        lin, factor = self._before_factor(lin, run)
         return encode_linear(lin, factor=factor, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
 
     def _gain_lut(self, gain: float) -> np.ndarray:
@@ -510,8 +512,9 @@ class ImagingPipeline:
         ang = np.arccos(np.clip(d @ mirror, -1.0, 1.0))
         ground = np.clip(d[..., 2] / 0.01, 0.0, 1.0)                    # only rays that hit the ground (z down)
         lobe = im.glare_strength * np.exp(-(ang / math.radians(im.glare_lobe_deg)) ** 2) * ground + im.glare_veil
-        hc, wc = (n // OVERLAY_GRID_PX for n in (self.camera.height_px, self.camera.width_px))
-        return cv2.resize((lobe[..., None] * GLARE_TINT).astype(np.float32), (wc, hc), interpolation=cv2.INTER_LINEAR)
+        uc, vc = self._coarse_centres(step_px=OVERLAY_GRID_PX)
+        return cv2.resize((lobe[..., None] * GLARE_TINT).astype(np.float32), (uc.size, vc.size),
+                          interpolation=cv2.INTER_LINEAR)
 
     def sun_image_px(self, *, R_cam_to_runway: np.ndarray) -> tuple[np.ndarray | None, float]:
         """The sun's pixel position (None if behind the camera) and a flare visibility 0..1.
