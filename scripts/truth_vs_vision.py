@@ -1,10 +1,11 @@
-"""Print the README's truth-versus-vision table from the committed reference outcomes.
+"""Print the README's truth-versus-vision table and its fault table from the committed reference outcomes.
 
     .venv/bin/python scripts/truth_vs_vision.py
 
-Each row pairs scenarios/NAME.reference.json (truth navigation) with
-scenarios/vision/NAME.reference.json (vision navigation); the references are the outcomes of the
-scenarios' fixed seeds, rewritten by `autoland check --update`.
+Each row of the first table pairs scenarios/NAME.reference.json (truth navigation) with
+scenarios/vision/NAME.reference.json (vision navigation); the second has one row per
+scenarios/faults/NAME.reference.json.  The references are the outcomes of the scenarios' fixed seeds,
+rewritten by `autoland check --update`.
 """
 from __future__ import annotations
 
@@ -13,6 +14,21 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("nominal", "crosswind", "gusty", "offset", "high", "short_runway")
+FAULTS = {      # scenarios/faults/NAME.toml: what the fault is, in the README's words (row order)
+    "dropped_frames": "30 % of frames dropped",
+    "frozen_frames": "2 %/frame, 0.5 s freezes",
+    "black_burst": "2 s black from 25 m",
+    "lens_smear": "smear r = 12 % width below centre",
+    "false_objects": "red car, blue tarpaulin, yellow sign",
+    "marker_missing": "marker 0 not on the runway",
+    "marker_moved": "marker 1 drawn 3 m further",
+    "accel_bias_step": "+0.5 m/s^2 on x at 10 s",
+    "gps_loss": "no GPS 0-20 s",
+    "baro_drift": "+0.2 m/s from 5 s",
+    "attitude_bias_step": "pitch +1 deg, yaw +2 deg at 15 s",
+    "wind_shear": "4 m/s tailwind below 15 m",
+    "flare_gust": "4 m/s crosswind gust at 3 m wheel height",
+}
 
 
 def _cells(ref: Path) -> list[str]:
@@ -41,6 +57,17 @@ def main() -> None:
         if name not in NAMES:
             v = _cells(ref)
             print(f"| vision/{name} | - | - | - | - | " + " | ".join(v) + " |")
+    print()
+    print("| scenario | fault | outcome | touchdown x (m) | y (m) | sink (m/s) | estimate error at touchdown (m) |")
+    print("|---|---|---|---|---|---|---|")
+    shipped = {ref.name.removesuffix(".reference.json")
+               for ref in (ROOT / "scenarios" / "faults").glob("*.reference.json")}
+    if shipped != set(FAULTS):
+        raise SystemExit(f"scripts/truth_vs_vision.py: FAULTS lists {sorted(set(FAULTS))} but scenarios/faults has "
+                         f"references for {sorted(shipped)}; add or remove the fault's row description in FAULTS")
+    for name, what in FAULTS.items():
+        print(f"| {name} | {what} | " + " | ".join(_cells(ROOT / "scenarios" / "faults" / f"{name}.reference.json"))
+              + " |")
 
 
 if __name__ == "__main__":
