@@ -1,10 +1,11 @@
-"""The calibration's choice of chroma floors (vision/calibrate.py) and the committed file it wrote."""
+"""The calibration's choice of chroma floors and hue edges (vision/calibrate.py) and the committed file it wrote."""
 import json
 
 import numpy as np
 import pytest
 
-from vision.calibrate import CalibrationParams, differences, plateau_midpoint, recall_plateau
+from vision.calibrate import (CalibrationParams, best_edge, differences, plateau_midpoint, recall_plateau,
+                              widening_room)
 from vision.detector import COLORS, DEFAULT_THRESHOLDS_PATH
 
 GRID = (8, 12, 16, 20, 24, 28, 32, 36)
@@ -38,7 +39,7 @@ def test_the_floor_is_the_middle_of_the_range_on_every_plateau():
 
 def test_the_committed_floors_are_the_plateau_midpoints_of_the_curves_recorded_beside_them():
     """The committed file is what the criterion gives on the detection curves it records (the full rerun,
-    ``python -m vision.calibrate --check``, renders and detects for three minutes: see vision/README.md)."""
+    ``python -m vision.calibrate --check``, renders and detects for five minutes: see vision/README.md)."""
     data = json.loads(DEFAULT_THRESHOLDS_PATH.read_text(encoding="utf-8"))
     p = data["params"]
     grid = tuple(p["chroma_grid"])
@@ -65,3 +66,47 @@ def test_differences_names_each_changed_threshold():
     other["paper"]["red"]["sat_lo"] = 0.5
     diff = differences(data, other)
     assert len(diff) == 2 and diff[0].startswith("blob blue sat_min:") and diff[1].startswith("paper red:")
+
+
+def test_an_edge_moves_only_as_far_as_the_markers_it_gains_outweigh_the_false_detections():
+    moves = [0, 4, 8, 12]
+    # +8 markers for one false detection at 4; 8 gains one more marker and costs one more false detection
+    assert best_edge(moves, [145, 153, 154, 154], [1, 2, 3, 3], false_weight=1.0) == 4
+    # a marker is worth less than a false detection: the narrowest edge with the same net count wins
+    assert best_edge(moves, [145, 146, 147, 147], [1, 2, 3, 3], false_weight=2.0) == 0
+    assert best_edge(moves, [145, 145, 145, 145], [0, 0, 0, 0], false_weight=1.0) == 0
+    with pytest.raises(ValueError, match="one found and one false count per move"):
+        best_edge(moves, [1, 2], [0, 0], false_weight=1.0)
+
+
+def test_an_edge_never_moves_past_the_middle_of_the_gap_to_its_neighbour():
+    ranges = {"yellow": (29, 44), "blue": (145, 165), "green": (77, 109), "red": (248, 6)}
+    room = widening_room(ranges)
+    # gaps: red-yellow 7-28 (22 levels), yellow-green 45-76 (32), green-blue 110-144 (35), blue-red 166-247 (82)
+    assert room["blue"] == {"hue_lo": 17, "hue_hi": 41}
+    assert room["red"] == {"hue_lo": 41, "hue_hi": 11}
+    assert room["yellow"] == {"hue_lo": 11, "hue_hi": 16}
+    for c, (lo, hi) in ranges.items():        # moved to the limits, no two ranges share a level
+        levels = {(lo - room[c]["hue_lo"] + k) % 256 for k in range((hi - lo) % 256 + room[c]["hue_lo"]
+                                                                        + room[c]["hue_hi"] + 1)}
+        for o, (olo, ohi) in ranges.items():
+            if o != c:
+                other = {(olo - room[o]["hue_lo"] + k) % 256 for k in range((ohi - olo) % 256 + room[o]["hue_lo"]
+                                                                              + room[o]["hue_hi"] + 1)}
+                assert not levels & other, (c, o)
+
+
+def test_the_committed_hue_edges_are_the_best_edges_of_the_widening_curves_recorded_beside_them():
+    data = json.loads(DEFAULT_THRESHOLDS_PATH.read_text(encoding="utf-8"))
+    p = data["params"]
+    assert tuple(p["hue_widen_levels"]) == CalibrationParams().hue_widen_levels
+    room = widening_room({c: tuple(data["blob"][c]["pixel_hue"]) for c in COLORS})
+    for c in COLORS:
+        b = data["blob"][c]
+        for k, side in enumerate(("hue_lo", "hue_hi")):
+            t = data["hue_widening"][c][side]
+            assert t["edge"][0] == b["pixel_hue"][k] and len(t["edge"]) == len(t["found"]) == len(t["false"]) >= 2
+            moves = [((e - b["pixel_hue"][k]) * (1 if side == "hue_hi" else -1)) % 256 for e in t["edge"]]
+            assert moves == sorted(set(moves)) and moves[-1] <= room[c][side]
+            keep = best_edge(moves, t["found"], t["false"], false_weight=p["false_weight"])
+            assert b[side] == t["edge"][moves.index(keep)]

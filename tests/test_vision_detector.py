@@ -69,8 +69,9 @@ def test_noise_specks_on_coloured_terrain_are_not_markers():
                           with_markers=False).image_rgb
         n += len(with_local.detect(img))
         n_without += len(without.detect(img))
-    # measured: 7 (48 without the surround's noise, 31 of them in one frame)
-    assert n <= 9 and n_without >= 30, (n, n_without)
+    # measured: 10 (76 without the surround's noise); 7 and 48 with the yellow hue range 29-44, before the
+    # calibration widened it to 52 (toward the olive grass) from detections
+    assert n <= 12 and n_without >= 30, (n, n_without)
 
 
 def test_local_chroma_noise_recovers_gaussian_noise_outside_the_blob():

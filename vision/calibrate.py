@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python -m vision.calibrate            # writes vision/color_thresholds.json (about 3 min)
+    python -m vision.calibrate            # writes vision/color_thresholds.json (about 5 min)
     python -m vision.calibrate --check    # writes nothing; exit 1 if the committed file is not reproduced
 
 Procedure (reproducible: fixed seeds, printed summary):
@@ -62,7 +62,26 @@ Procedure (reproducible: fixed seeds, printed summary):
    floor, too few to rank floors by.  One detector pass scores all four
    colours at one floor: each colour's masks, growth and tests read only its
    own range.
-5. Paper pipeline, per colour, in the HSV of the normalised-RGB image: the
+5. Blob pipeline, hue edges widened, from detections: a pixel percentile
+   cuts off whole markers whose hue a condition moved (blue paint under a
+   pink flare ghost reads purple, hue 167-179 against a range ending at
+   165), and they are rare among the sampled pixels.  With the floors of
+   step 4, each colour's upper edge (then, in a second series, each lower
+   edge) is moved outward by each step of ``hue_widen_levels``, never past
+   the middle of the gap to the neighbouring colour's pixel range, and the
+   detector runs on every calibration image; per colour and side the edge
+   kept is the one with the most
+
+       found - false_weight * false      (summed over both sources)
+
+   the narrowest of equals (``false_weight`` 1: the issue's "false
+   detections matter as much as misses").  One pass moves one side of every
+   colour at once: a colour's masks and tests read only its own range, but
+   its hysteresis growth range stops at the middle of the gap to its
+   neighbour's, which the neighbour's moved edge shifts (a small coupling,
+   accepted for a quarter of the passes).  The curves are recorded in the
+   file (``hue_widening``).
+6. Paper pipeline, per colour, in the HSV of the normalised-RGB image: the
    2.5-97.5 percentile box of the colour's marker pixels in H, S and V (the paper
    "picked up the hue, saturation and value of each color in many lighting
    conditions"), ignoring marker pixels with S < 0.15 (gray or clipped white,
@@ -71,6 +90,7 @@ Procedure (reproducible: fixed seeds, printed summary):
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import warnings
@@ -103,6 +123,9 @@ class CalibrationParams:
     chroma_grid: tuple[int, ...] = tuple(range(8, 113, 4))   # chroma floors tried (0-255 scale of the features)
     recall_tolerance: float = 0.02  # fraction of required markers, range 0-0.1: the recall curve's plateau
     recall_smoothing: int = 3       # grid steps of the moving mean of the recall curve, odd, range 1-7
+    hue_widen_levels: tuple[int, ...] = (4, 8, 12, 16, 20, 24, 28)   # hue edge moves tried (0-255 scale; 28 is
+                                    # 40 deg), each capped at the middle of the gap to the neighbouring colour
+    false_weight: float = 1.0       # a false detection's cost in missed markers when an edge is widened (range 0-10)
 
 
 def _load_synth():
@@ -289,27 +312,15 @@ def detection_curves(images: dict[str, list], hues: dict[str, tuple[int, int]], 
     ``images`` maps a source name to its ``(image, truths)`` pairs; returns
     ``{color: {source: {"found": [...], "false": [...], "required": n}}}``.
     """
-    from vision.evaluate import score_image
     out = {c: {s: {"found": [], "false": [], "required": 0} for s in images} for c in COLORS}
     for g in params.chroma_grid:
         th = ColorThresholds(blob={c: ColorRange(hue_lo=lo, hue_hi=hi, sat_min=int(g), val_min=0)
                                    for c, (lo, hi) in hues.items()}, paper=paper, source="calibration")
-        det = MarkerDetector(thresholds=th)
-        for src, pairs in images.items():
-            found, false, required = dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0)
-            for img, truths in pairs:
-                dets = det.detect(img)
-                for c in COLORS:
-                    s = score_image([d for d in dets if d.color == c], truths)
-                    false[c] += s.n_false_positives
-                    for t, f in zip(truths, s.found):
-                        if t.scored and t.color == c:
-                            required[c] += 1
-                            found[c] += int(f)
-            for c in COLORS:
-                out[c][src]["found"].append(found[c])
-                out[c][src]["false"].append(false[c])
-                out[c][src]["required"] = required[c]
+        for c, per_src in _score_set(images, th).items():
+            for src, (found, false, required) in per_src.items():
+                out[c][src]["found"].append(found)
+                out[c][src]["false"].append(false)
+                out[c][src]["required"] = required
     return out
 
 
@@ -367,6 +378,80 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
     return out, curves
 
 
+def _score_set(images: dict[str, list], thresholds: ColorThresholds) -> dict[str, dict[str, tuple[int, int, int]]]:
+    """Per colour and source: (markers found, false detections, markers required) of the blob detector with
+    ``thresholds`` over the ``(image, truths)`` pairs of each source."""
+    from vision.evaluate import score_image
+    det = MarkerDetector(thresholds=thresholds)
+    out: dict = {c: {} for c in COLORS}
+    for src, pairs in images.items():
+        found, false, required = dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0)
+        for img, truths in pairs:
+            dets = det.detect(img)
+            for c in COLORS:
+                s = score_image([d for d in dets if d.color == c], truths)
+                false[c] += s.n_false_positives
+                for t, f in zip(truths, s.found):
+                    if t.scored and t.color == c:
+                        required[c] += 1
+                        found[c] += int(f)
+        for c in COLORS:
+            out[c][src] = (found[c], false[c], required[c])
+    return out
+
+
+def widening_room(ranges: dict[str, tuple[int, int]]) -> dict[str, dict[str, int]]:
+    """Per colour: how many hue levels its lower and its upper edge may move outward before they pass the middle
+    of the gap to the nearest other colour's range on that side (ranges: (lo, hi), lo > hi wraps through 0)."""
+    room = {c: {} for c in ranges}
+    for c, (lo, hi) in ranges.items():
+        up = min((o_lo - hi) % 256 for o, (o_lo, _) in ranges.items() if o != c)
+        down = min((lo - o_hi) % 256 for o, (_, o_hi) in ranges.items() if o != c)
+        room[c] = {"hue_lo": (down - 1) // 2, "hue_hi": (up - 1) // 2}
+    return room
+
+
+def best_edge(moves: list[int], found: list[int], false: list[int], *, false_weight: float) -> int:
+    """The move with the most ``found - false_weight * false``; the smallest of equals."""
+    if not (len(moves) == len(found) == len(false)) or not moves:
+        raise ValueError(f"best_edge needs one found and one false count per move, got {len(moves)} moves, "
+                         f"{len(found)} and {len(false)} counts")
+    gain = [f - false_weight * x for f, x in zip(found, false)]
+    best = max(gain)
+    return min(m for m, g in zip(moves, gain) if g == best)
+
+
+def widen_hue_edges(images: dict[str, list], ranges: dict[str, ColorRange], params: CalibrationParams,
+                    *, paper: dict[str, PaperColorRange]) -> tuple[dict[str, ColorRange], dict]:
+    """Step 5 of the module docstring: each colour's hue edges moved outward where detections say so; returns
+    the new ranges and, per colour and side, the edges tried with their found and false counts (both sources)."""
+    room = widening_room({c: (r.hue_lo, r.hue_hi) for c, r in ranges.items()})
+    out = dict(ranges)
+    record: dict = {c: {} for c in COLORS}
+    for side, sign in (("hue_hi", 1), ("hue_lo", -1)):
+        moves = (0,) + tuple(params.hue_widen_levels)
+        tried = {c: {"move": [], "edge": [], "found": [], "false": []} for c in COLORS}
+        for m in moves:
+            moved = {c: dataclasses.replace(r, **{side: (getattr(r, side) + sign * min(m, room[c][side])) % 256})
+                     for c, r in ranges.items()}
+            th = ColorThresholds(blob=moved, paper=paper, source="calibration")
+            scores = _score_set(images, th)
+            for c in COLORS:
+                mc = min(m, room[c][side])
+                if tried[c]["move"] and tried[c]["move"][-1] == mc:
+                    continue                     # capped: the same edge as the previous move
+                tried[c]["move"].append(mc)
+                tried[c]["edge"].append(getattr(th.blob[c], side))
+                tried[c]["found"].append(sum(f for f, _, _ in scores[c].values()))
+                tried[c]["false"].append(sum(x for _, x, _ in scores[c].values()))
+        for c in COLORS:
+            t = tried[c]
+            keep = best_edge(t["move"], t["found"], t["false"], false_weight=params.false_weight)
+            out[c] = dataclasses.replace(out[c], **{side: t["edge"][t["move"].index(keep)]})
+            record[c][side] = {"edge": t["edge"], "found": t["found"], "false": t["false"]}
+    return out, record
+
+
 def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) -> dict:
     out = {}
     for color in COLORS:
@@ -391,7 +476,13 @@ def run(params: CalibrationParams) -> dict:
                "render": sample_render_pixels(params, keep=images["render"])}
     # the paper pipeline stays calibrated as in the paper (its own photographs: the generator's paper scene)
     paper = calibrate_paper(sources["synth"][0], params)
-    blob, curves = calibrate_blob(sources, images, params, paper={c: PaperColorRange(**v) for c, v in paper.items()})
+    paper_ranges = {c: PaperColorRange(**v) for c, v in paper.items()}
+    blob, curves = calibrate_blob(sources, images, params, paper=paper_ranges)
+    widened, widening = widen_hue_edges(images, {c: ColorRange(**{k: b[k] for k in THRESHOLD_KEYS})
+                                                 for c, b in blob.items()}, params, paper=paper_ranges)
+    for c in COLORS:
+        blob[c]["pixel_hue"] = [blob[c]["hue_lo"], blob[c]["hue_hi"]]
+        blob[c]["hue_lo"], blob[c]["hue_hi"] = widened[c].hue_lo, widened[c].hue_hi
     return {
         "source": "python -m vision.calibrate (tests/photo_synth.py and the project's renderer, "
                   "scenarios/conditions/*.toml, approach and flare)",
@@ -402,6 +493,7 @@ def run(params: CalibrationParams) -> dict:
         "blob": blob,
         "paper": paper,
         "detection_curves": curves,
+        "hue_widening": widening,
     }
 
 
@@ -430,7 +522,8 @@ def main(argv: list[str] | None = None) -> int:
     for c in COLORS:
         b = data["blob"][c]
         plateaus = ", ".join(f"{src} {d['plateau']} best recall {d['best_recall']}" for src, d in b["detection"].items())
-        print(f"  {c:7s} blob hue {b['hue_lo']}-{b['hue_hi']} chroma >= {b['sat_min']} (plateaus {plateaus}; "
+        print(f"  {c:7s} blob hue {b['hue_lo']}-{b['hue_hi']} (pixels {b['pixel_hue'][0]}-{b['pixel_hue'][1]}) "
+              f"chroma >= {b['sat_min']} (plateaus {plateaus}; "
               f"pixel criterion {b['pixel_criterion']['sat_min']})")
     if a.check:
         if not a.out.is_file():
@@ -440,11 +533,12 @@ def main(argv: list[str] | None = None) -> int:
         diff = differences(data, committed)
         for line in diff:
             print("  differs: " + line)
-        if not diff and data["detection_curves"] != committed.get("detection_curves"):
+        if not diff and (data["detection_curves"] != committed.get("detection_curves")
+                         or data["hue_widening"] != committed.get("hue_widening")):
             # the floors stand, but the record beside them is not this detector's (tests/test_vision_calibrate.py
             # checks the floors against the recorded curves)
-            print(f"{a.out}: the recorded detection curves differ from this detector's; rerun without --check to "
-                  "rewrite them")
+            print(f"{a.out}: the recorded detection or hue-widening curves differ from this detector's; rerun without "
+                  "--check to rewrite them")
         print(f"{a.out}: " + ("reproduced" if not diff else f"{len(diff)} thresholds differ; rerun without --check "
                               "to rewrite it, then rerun the detector bench and `autoland check`"))
         return 1 if diff else 0
