@@ -114,6 +114,13 @@ class MarkerDetection:
     radius_px: float                # apparent radius (semi-major axis for an ellipse), pixels
     score: float                    # detector confidence, 0..1
     t_s: float = float("nan")       # capture time of the frame it came from, s (nan for a plain photograph)
+    # How far the centre may sit off the marker's because part of the marker is hidden or cut, from the blob's
+    # shape against the ground disc expected at its pixel (needs the camera and attitude; nan: not assessed):
+    # 1-sigma along the blob's major and minor image axes, px, and the major axis's image angle from +u toward
+    # +v, rad.  The pixel noise of an unhidden centre is not in it (vision.pose adds its own floor).
+    shape_sigma_major_px: float = float("nan")
+    shape_sigma_minor_px: float = float("nan")
+    major_axis_angle_rad: float = float("nan")
 
     # Short names required by the detector API (``d.u``, ``d.v``, ``d.radius``).
     @property

@@ -1,4 +1,5 @@
 """estimate_pose: exact projections, covariance consistency (NEES), under-determined cases."""
+import dataclasses
 import math
 
 import numpy as np
@@ -164,3 +165,37 @@ def test_ground_ray_attitude_jacobian_matches_differencing_the_fix(range_m, idx,
     scale = np.abs(J_fd).max()
     assert scale > 0.5 * range_m                       # a radian of attitude moves the fix by about the range
     assert np.abs(J - J_fd).max() <= (5e-2 if noisy else 1e-4) * scale, (J, J_fd)
+
+
+@pytest.mark.parametrize("method_idx", [None, [0, 1, 3]])
+def test_nees_is_chi2_3_with_hidden_part_sigmas_along_tilted_axes(method_idx):
+    """Centres displaced along tilted blob axes by the detector's hidden-part sigmas (one marker 3 px along a
+    major axis at 20 deg, one 1 px across it): the fix's sandwich covariance still gives chi2(3) NEES, and it
+    is larger than the covariance the noise floor alone would give."""
+    cam, layout, p_body, R = setup(range_m=150.0)
+    rng = np.random.default_rng(12)
+    shape = {0: (3.0, 0.2, math.radians(20.0)), 1: (0.4, 1.0, math.radians(-35.0))}
+    N = 300
+    nees, widened = [], []
+    for _ in range(N):
+        dets = []
+        for k, d in enumerate(detections(cam, layout, p_body, R, idx=method_idx, rng=rng)):
+            if k in shape:
+                sa, sb, ang = shape[k]
+                c, s = math.cos(ang), math.sin(ang)
+                ea, eb = rng.normal(0, sa), rng.normal(0, sb)
+                d = dataclasses.replace(d, u_px=d.u_px + c * ea - s * eb, v_px=d.v_px + s * ea + c * eb,
+                                        shape_sigma_major_px=sa, shape_sigma_minor_px=sb, major_axis_angle_rad=ang)
+            dets.append(d)
+        fix = estimate_pose(dets, cam, layout, attitude=R if method_idx else None)
+        plain = estimate_pose([dataclasses.replace(d, shape_sigma_major_px=math.nan) for d in dets], cam, layout,
+                              attitude=R if method_idx else None)
+        e = fix.p_body_runway_m - p_body
+        nees.append(float(e @ np.linalg.solve(fix.cov_runway_m2, e)))
+        widened.append(np.trace(fix.cov_runway_m2) / np.trace(plain.cov_runway_m2))
+    nees = np.array(nees)
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 3 * N) / N
+    assert lo <= nees.mean() <= hi, (nees.mean(), lo, hi)
+    a, b = stats.chi2.ppf([0.025, 0.975], 3)
+    assert 0.91 <= np.mean((nees >= a) & (nees <= b)) <= 0.99
+    assert np.median(widened) > 1.5, np.median(widened)

@@ -193,3 +193,47 @@ def test_surround_rescue_finds_nothing_where_no_marker_is(detector):
             assert score_image(dets, truths).n_false_positives == 0
             assert rejected.get("surround", 0) >= 1           # the rescue ran and found nothing
     assert rescued == 0
+
+
+def _tracked_centre_errors(name, detector, *, frames=12):
+    """Per tracked detection on glide-path frames 40-160 m of scenarios/vision/NAME.toml (predicted-position hint
+    0.5 m and 0.2 deg off): (visible fraction, centre error along the blob's major and minor axes px, the
+    detector's hidden-part sigmas along them px)."""
+    from vision.evaluate import _inside
+    sc = load_scenario(ROOT / "scenarios" / "vision" / f"{name}.toml")
+    rng = np.random.default_rng(5)
+    rows = []
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(1)) as r:
+        for _ in range(frames):
+            st = glide_path_state(sc, distance_m=float(rng.uniform(40, 160)), rng=rng)
+            fr = r.render(st)
+            truths = frame_truths(sc, fr)
+            hint = predicted_hint(sc, st, position_error_m=rng.normal(0, 0.5, 3), attitude_error_deg=0.2, rng=rng)
+            for d in detector.detect(fr.image_rgb, hint=hint):
+                t = next((t for t in truths if t.color == d.color and _inside(d, t, 2)), None)
+                if t is None:
+                    continue
+                c, s = math.cos(d.major_axis_angle_rad), math.sin(d.major_axis_angle_rad)
+                eu, ev = d.u_px - t.u_px, d.v_px - t.v_px
+                rows.append((t.visible_fraction, eu * c + ev * s, -eu * s + ev * c, d.shape_sigma_major_px,
+                             d.shape_sigma_minor_px))
+    return np.array(rows)
+
+
+def test_hidden_part_sigmas_cover_the_centre_errors_of_occluded_markers(detector):
+    """40 %-occluded markers' centres lie up to a pixel off; the detector's hidden-part sigmas (from the blob's
+    area against the expected disc) bring their normalised errors near 1 with the pose's 0.5 px floor, and stay
+    0 for unoccluded markers."""
+    clear = _tracked_centre_errors("nominal", detector)
+    assert len(clear) >= 30 and np.all(clear[:, 3] == 0.0) and np.all(clear[:, 4] == 0.0)
+    occ = _tracked_centre_errors("occluded_normal", detector)
+    occ = occ[occ[:, 0] < 0.99]
+    assert len(occ) >= 30
+    floor = 0.5
+    z2_floor = (occ[:, 1] / floor) ** 2 + (occ[:, 2] / floor) ** 2
+    z2 = occ[:, 1] ** 2 / (floor ** 2 + occ[:, 3] ** 2) + occ[:, 2] ** 2 / (floor ** 2 + occ[:, 4] ** 2)
+    # measured (46 occluded, 48 clear detections): mean of the 2-D z^2 2.51 with the floor alone, 1.58 with the
+    # sigmas (2 for a consistent centre); median major-axis sigma 0.78 px
+    assert z2_floor.mean() > 2.2 and z2.mean() < 0.75 * z2_floor.mean() and z2.mean() < 2.2, (z2_floor.mean(),
+                                                                                              z2.mean())
+    assert np.median(occ[:, 3]) > 0.3

@@ -268,10 +268,40 @@ class SurroundParams:
 
 
 @dataclass(frozen=True)
+class CentreBiasParams:
+    """How far a tracked blob's centre may lie off its marker's because part of the marker is hidden.
+
+    A marker partly hidden (an occluder standing on it) loses part of its disc and its blob's centroid moves
+    toward the rest: cut by a chord to half its area, a disc's centroid moves 4 / (3 pi) = 0.42 of the radius
+    across the chord; a fifth hidden, about 0.2.  Which side is hidden is not known, so the shortfall of the
+    blob's area against the expected ground disc sets a 1-sigma of the centre along each of the disc's axes:
+
+        f = max(0, 1 - area / (pi a_pred b_exp)),    sigma_major = k f a_pred,    sigma_minor = k f b_exp,
+        b_exp = max(ratio a_pred, 0.5 px)
+
+    with a_pred the predicted semi-major (tracking windows only: without a prediction there is no expected
+    area, and the sigmas are nan) and ratio the expected minor / major ratio at the blob's pixel
+    (:func:`expected_ellipse_shape`).  An unhidden marker's blob is no smaller than its disc (the feature blur
+    widens it), so f is 0 there.  The shortfall persists from frame to frame while the same part stays
+    hidden: a bias the fix's covariance must carry, not noise that averages out.  Measured on rendered
+    glide-path frames (20-200 m, predicted-position hints 0.5 m off; `vision/README.md`): 40 %-occluded
+    markers' centre errors along the major / minor axis, rms 0.79 / 0.85 px, had mean (error / sigma)^2
+    1.46 / 1.21 with the pose's 0.5 px floor alone and 0.51 / 0.98 with these sigmas added; unoccluded
+    markers got f = 0 in all 160 detections.
+    """
+
+    enabled: bool = True
+    sigma_per_shortfall: float = 1.0   # k: centre 1-sigma per unit area shortfall, in semi-axes (range 0-2;
+                                       # a half-disc's centroid moves 0.42 r for f = 0.5, i.e. 0.85 f r)
+    min_minor_px: float = 0.5          # b_exp at least this (px): 1-2 px tall far markers are pixelised
+
+
+@dataclass(frozen=True)
 class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
     surround: SurroundParams = field(default_factory=SurroundParams)
+    centre_bias: CentreBiasParams = field(default_factory=CentreBiasParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -928,6 +958,7 @@ class MarkerDetector:
                 reject("border" if cut_image else "window_edge")
                 return False
             u, v = cx + bx + 0.5 + x0, cy + by + 0.5 + y0
+            shape_sigmas = (math.nan, math.nan, math.nan)
             if camera is not None and R_cam_to_runway is not None:
                 # The marker's own ellipse lies between the thresholded blob's (cut where the blurred chroma
                 # crosses the threshold: as narrow as the blur's plateau) and the blob with the whole box blur
@@ -941,6 +972,8 @@ class MarkerDetector:
                 if why:
                     reject(why)
                     return False
+                shape_sigmas = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
+                                                  area_px=area, angle_rad=ang, radius_px=region.radius_px(color))
             # chroma contrast against a ring around the blob
             r = bp.ring_px
             RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
@@ -981,7 +1014,9 @@ class MarkerDetector:
             if bp.coverage_weighted_centre:
                 u, v = _coverage_weighted_centre(sat[by:by + bh, bx:bx + bw], blob=blob, base=s_ring,
                                                  origin=(bx + x0, by + y0), fallback=(u, v))
-            found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s))
+            found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s,
+                                         shape_sigma_major_px=shape_sigmas[0], shape_sigma_minor_px=shape_sigmas[1],
+                                         major_axis_angle_rad=shape_sigmas[2]))
             return True
 
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
@@ -1082,7 +1117,7 @@ class MarkerDetector:
         mask = (in_hue & (chroma >= thr) & (d_max >= sp.sign_frac * chroma)
                 & (d_min <= -sp.sign_frac * chroma)).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        best, best_mass = None, 0.0
+        best, best_mass, best_area = None, 0.0, 0.0
         for i in range(1, n):
             bx, by, bw, bh, area = (int(v) for v in stats[i])
             if area < bp.min_area_px or bx == 0 or by == 0 or bx + bw == mask.shape[1] or by + bh == mask.shape[0]:
@@ -1104,11 +1139,14 @@ class MarkerDetector:
             if mass > best_mass:
                 u, v = _coverage_weighted_centre(chroma[by:by + bh, bx:bx + bw], blob=blob, base=0.0,
                                                  origin=(bx + X0 + origin[0], by + Y0 + origin[1]), fallback=(u, v))
-                best, best_mass = (u, v, a), mass
+                best, best_mass, best_area = (u, v, a, bb, ang), mass, float(area)
         if best is None:
             return None
-        return MarkerDetection(color=pred.color, u_px=best[0], v_px=best[1], radius_px=float(best[2]), score=sp.score,
-                               t_s=t_s)
+        u, v, a, bb, ang = best
+        sm, sn, angle = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
+                                           area_px=best_area, angle_rad=ang, radius_px=pred.radius_px)
+        return MarkerDetection(color=pred.color, u_px=u, v_px=v, radius_px=float(a), score=sp.score, t_s=t_s,
+                               shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle)
 
     @staticmethod
     def _test_contours(mask: np.ndarray, *, origin: tuple[int, int], test, color: str, reject) -> None:
@@ -1116,6 +1154,22 @@ class MarkerDetector:
         for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
             if len(cnt) >= 3:                    # 1-2 pixel specks: below any marker size (most contours)
                 test(cnt, mask=mask, origin=origin, color=color, reject=reject)
+
+    def _shape_sigmas(self, *, camera, R_cam_to_runway, u: float, v: float, area_px: float, angle_rad: float,
+                      radius_px: float | None) -> tuple[float, float, float]:
+        """(sigma along the major axis, sigma along the minor axis, major-axis angle) of a tracked blob's centre
+        from its area's shortfall against the expected ground disc (:class:`CentreBiasParams`); nans when off,
+        without a predicted size or where the pixel sees no ground."""
+        cp = self.params.centre_bias
+        if not cp.enabled or radius_px is None:
+            return math.nan, math.nan, math.nan
+        shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
+        if shape is None:
+            return math.nan, math.nan, math.nan
+        b_exp = max(shape[0] * radius_px, cp.min_minor_px)
+        f = max(0.0, 1.0 - area_px / (math.pi * radius_px * b_exp))
+        k = cp.sigma_per_shortfall
+        return k * f * radius_px, k * f * b_exp, float(angle_rad)
 
     def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
                           radius_px: float | None, a_size: float) -> str:

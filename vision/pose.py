@@ -10,17 +10,28 @@ or ``None`` when the geometry does not determine the position.
   attitude, the PnP rotation must agree with it).
 * >= 4 markers: ``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE)`` (two solutions
   of the planar problem, the better reprojection kept), refined with
-  ``cv2.solvePnPRefineLM``.
+  ``cv2.solvePnPRefineLM`` and then on the weighted cost (below).
 * 2-3 markers and a known attitude (R_body_to_runway): the camera
   orientation is known, so each marker's ray ``p_cam + lambda d_i`` must pass
   through the marker on the ground plane z = 0; linear least squares for
   ``p_cam`` then Gauss-Newton on the pixel residuals.
-* Covariance: pixel noise sigma_i = max(sigma_min_px, sigma_per_radius *
-  radius_i) per coordinate, propagated to first order: with A the Jacobian of
-  the projected pixels w.r.t. the unknowns (rotation perturbation and camera
-  position for PnP, camera position for ground rays), ``Cov = (A^T W A)^-1``,
-  W = diag(1 / sigma_i^2); the CG covariance adds the lever arm of the camera
-  mount through the rotation uncertainty.
+* Covariance: each centre's 2x2 pixel covariance is the noise floor
+  s_i = max(sigma_min_px, sigma_per_radius radius_i) per coordinate plus the
+  detector's hidden-part sigmas along the blob's axes
+  (``MarkerDetection.shape_sigma_*``, :class:`vision.detector.CentreBiasParams`):
+
+      C_i = s_i^2 I + R(angle_i) diag(sigma_major_i^2, sigma_minor_i^2) R(angle_i)^T
+
+  The solution weighs each coordinate by W = diag(1 / diag(C)); with A the
+  Jacobian of the projected pixels w.r.t. the unknowns (rotation perturbation
+  and camera position for PnP, camera position for ground rays), its first-order
+  covariance is the sandwich
+
+      Cov = (A^T W A)^-1 A^T W C W A (A^T W A)^-1       (C = blockdiag(C_i))
+
+  which is ``(A^T W A)^-1`` when every C_i is diagonal (no hidden part, or
+  one along the image axes).  The CG covariance adds the lever arm of the
+  camera mount through the rotation uncertainty.
 * Ground-ray fixes hang on the attitude: the fix carries ``J_p_attitude_m_per_rad``
   = d p_body / d (roll, pitch, yaw), from the Gauss-Newton solution by the
   implicit function theorem (:func:`_ground_ray_attitude_jacobian`).
@@ -92,8 +103,17 @@ def _jacobian(*, K, R0, p0, P, with_rotation: bool) -> np.ndarray:
     return np.concatenate([J_theta, J_p], axis=2).reshape(2 * len(P), 6)
 
 
-def _sigmas(dets, params: PoseParams) -> np.ndarray:
-    return np.array([max(params.sigma_min_px, params.sigma_per_radius * d.radius_px) for d in dets])
+def _pixel_covariances(dets, params: PoseParams) -> np.ndarray:
+    """(N, 2, 2) covariance of each detection's centre, px^2 (module docstring, Covariance)."""
+    C = np.zeros((len(dets), 2, 2))
+    for i, d in enumerate(dets):
+        s = max(params.sigma_min_px, params.sigma_per_radius * d.radius_px)
+        C[i] = s * s * np.eye(2)
+        if math.isfinite(d.shape_sigma_major_px) and math.isfinite(d.shape_sigma_minor_px):
+            c, sn = math.cos(d.major_axis_angle_rad), math.sin(d.major_axis_angle_rad)
+            Rm = np.array([[c, -sn], [sn, c]])
+            C[i] += Rm @ np.diag([d.shape_sigma_major_px ** 2, d.shape_sigma_minor_px ** 2]) @ Rm.T
+    return C
 
 
 def _assignments(*, dets, layout: MarkerLayout, limit: int):
@@ -124,8 +144,31 @@ def _rot_angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return math.degrees(math.acos(float(np.clip(c, -1.0, 1.0))))
 
 
-def _solve_pnp(*, K, P, uv):
-    """Best IPPE solution refined by LM: (R_cam_to_runway, p_cam_runway, reprojection residuals)."""
+def _weighted_refine(*, K, P, uv, w, R_c2w, p_cam, iterations: int = 5):
+    """Gauss-Newton on the weighted reprojection cost sum w r^2 from (R_c2w, p_cam), with the analytic Jacobian
+    of :func:`_jacobian` (R = exp(dtheta) R0); a step is taken only if it lowers the cost.  OpenCV's LM
+    minimises the unweighted cost: where one marker's centre is far less certain than the others' (a hidden
+    part), the weighted minimum is the estimate whose covariance :func:`estimate_pose` reports."""
+    res = _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p_cam, P_runway_m=P) - uv
+    cost = float(np.sum(w * res.ravel() ** 2))
+    for _ in range(iterations):
+        J = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=True)
+        try:
+            step = np.linalg.solve(J.T @ (w[:, None] * J), -J.T @ (w * res.ravel()))
+        except np.linalg.LinAlgError:
+            break
+        R_new, p_new = _rotvec_to_R(step[:3]) @ R_c2w, p_cam + step[3:]
+        res_new = _project(K=K, R_cam_to_runway=R_new, p_cam_runway_m=p_new, P_runway_m=P) - uv
+        cost_new = float(np.sum(w * res_new.ravel() ** 2))
+        if not cost_new < cost:
+            break
+        R_c2w, p_cam, res, cost = R_new, p_new, res_new, cost_new
+    return R_c2w, p_cam, res
+
+
+def _solve_pnp(*, K, P, uv, w):
+    """Best IPPE solution refined by LM, then by weighted Gauss-Newton (:func:`_weighted_refine`):
+    (R_cam_to_runway, p_cam_runway, reprojection residuals)."""
     obj = P.astype(np.float64).reshape(-1, 1, 3)
     img = uv.astype(np.float64).reshape(-1, 1, 2)
     try:
@@ -138,8 +181,7 @@ def _solve_pnp(*, K, P, uv):
         R_w2c = _rotvec_to_R(rv)
         R_c2w = R_w2c.T
         p_cam = (-R_c2w @ tv).ravel()
-        res = _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p_cam, P_runway_m=P) - uv
-        sols.append((R_c2w, p_cam, res))
+        sols.append(_weighted_refine(K=K, P=P, uv=uv, w=w, R_c2w=R_c2w, p_cam=p_cam))
     return sols
 
 
@@ -204,8 +246,8 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
         return None
     K = camera.K
     uv = np.array([[d.u_px, d.v_px] for d in dets])
-    sig = _sigmas(dets, params)
-    w = np.repeat(1.0 / sig ** 2, 2)
+    C_px = _pixel_covariances(dets, params)
+    w = 1.0 / np.diagonal(C_px, axis1=1, axis2=2).ravel()      # u, v per marker, as the Jacobian's rows
     P_all = layout.positions_runway_m
     R_att = None
     if attitude is not None:
@@ -214,7 +256,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     for combo in _assignments(dets=dets, layout=layout, limit=params.max_assignments):
         P = P_all[list(combo)]
         if n >= 4:
-            for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv):
+            for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv, w=w):
                 if R_att is not None and _rot_angle_deg(R_c2w, R_att) > params.attitude_tolerance_deg:
                     continue
                 if (p_cam[2] >= 0) or np.any(((P - p_cam) @ R_c2w)[:, 2] <= 0):
@@ -240,7 +282,10 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     info = J.T @ (w[:, None] * J)
     if np.linalg.cond(info) > params.max_condition:
         return None
-    cov = np.linalg.inv(info)
+    info_inv = np.linalg.inv(info)
+    WJ = w[:, None] * J
+    meat = sum(WJ[2 * i:2 * i + 2].T @ C_px[i] @ WJ[2 * i:2 * i + 2] for i in range(n))
+    cov = info_inv @ meat @ info_inv
     cov = 0.5 * (cov + cov.T)
     R_b2r = np.asarray(attitude, dtype=np.float64) if attitude is not None else R_c2w @ camera.R_cam_to_body.T
     p_body = camera.body_position_from_camera(R_body_to_runway=R_b2r, p_cam_runway_m=p_cam)
