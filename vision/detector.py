@@ -282,12 +282,17 @@ class CentreBiasParams:
     with a_pred the predicted semi-major (tracking windows only: without a prediction there is no expected
     area, and the sigmas are nan) and ratio the expected minor / major ratio at the blob's pixel
     (:func:`expected_ellipse_shape`).  An unhidden marker's blob is no smaller than its disc (the feature blur
-    widens it), so f is 0 there.  The shortfall persists from frame to frame while the same part stays
+    widens it), so f is 0 there.  In a noisy frame the wider pre-blur (up to 9 px, :func:`feature_blur_px`)
+    fills a hidden part back in, so there the area is the blob's before the blur (scaled by the ratio of its
+    deblurred moment axes' product to its own); in quiet frames that scaling gave unoccluded markers sigmas
+    in the closed loop, so it is not used there.  The shortfall persists from frame to frame while the same part stays
     hidden: a bias the fix's covariance must carry, not noise that averages out.  Measured on rendered
     glide-path frames (20-200 m, predicted-position hints 0.5 m off; `vision/README.md`): 40 %-occluded
     markers' centre errors along the major / minor axis, rms 0.79 / 0.85 px, had mean (error / sigma)^2
     1.46 / 1.21 with the pose's 0.5 px floor alone and 0.51 / 0.98 with these sigmas added; unoccluded
-    markers got f = 0 in all 160 detections.
+    markers got f = 0 in all 160 detections.  vision/occluded_noise (noisy frames): 3.66 / 0.99 -> 2.69 / 0.78
+    with the blurred area, 2.26 / 0.66 with the area before the blur; unoccluded markers of
+    scenarios/conditions/noise.toml 1.03 / 0.03 -> 0.99 / 0.03.
     """
 
     enabled: bool = True
@@ -972,8 +977,13 @@ class MarkerDetector:
                 if why:
                     reject(why)
                     return False
+                # in a noisy frame the wider pre-blur fills a hidden part back in: there the area is the blob's
+                # before the blur (scaled by its deblurred moment axes); a quiet frame's own blob is the measure
+                fp = self.params.features
+                quiet = blur_px == (fp.pre_blur_w_px, fp.pre_blur_h_px)
                 shape_sigmas = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
-                                                  area_px=area, angle_rad=ang, radius_px=region.radius_px(color))
+                                                  area_px=area if quiet else area * (da * db) / (a * b),
+                                                  angle_rad=ang, radius_px=region.radius_px(color))
             # chroma contrast against a ring around the blob
             r = bp.ring_px
             RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
