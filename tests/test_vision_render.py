@@ -220,6 +220,14 @@ def _tracked_centre_errors(name, detector, *, frames=12):
     return np.array(rows)
 
 
+def _centre_z2(rows, *, floor_px: float = 0.5):
+    """Per detection row of :func:`_tracked_centre_errors`: the 2-D (error / sigma)^2 with the pose's noise floor
+    alone, and with the detector's hidden-part sigmas added along the blob's axes."""
+    f2 = floor_px ** 2
+    return ((rows[:, 1] ** 2 + rows[:, 2] ** 2) / f2,
+            rows[:, 1] ** 2 / (f2 + rows[:, 3] ** 2) + rows[:, 2] ** 2 / (f2 + rows[:, 4] ** 2))
+
+
 def test_hidden_part_sigmas_cover_the_centre_errors_of_occluded_markers(detector):
     """40 %-occluded markers' centres lie up to a pixel off; the detector's hidden-part sigmas (from the blob's
     area against the expected disc) bring their normalised errors near 1 with the pose's 0.5 px floor, and stay
@@ -229,11 +237,21 @@ def test_hidden_part_sigmas_cover_the_centre_errors_of_occluded_markers(detector
     occ = _tracked_centre_errors("occluded_normal", detector)
     occ = occ[occ[:, 0] < 0.99]
     assert len(occ) >= 30
-    floor = 0.5
-    z2_floor = (occ[:, 1] / floor) ** 2 + (occ[:, 2] / floor) ** 2
-    z2 = occ[:, 1] ** 2 / (floor ** 2 + occ[:, 3] ** 2) + occ[:, 2] ** 2 / (floor ** 2 + occ[:, 4] ** 2)
+    z2_floor, z2 = _centre_z2(occ)
     # measured (46 occluded, 48 clear detections): mean of the 2-D z^2 2.51 with the floor alone, 1.58 with the
     # sigmas (2 for a consistent centre); median major-axis sigma 0.78 px
     assert z2_floor.mean() > 2.2 and z2.mean() < 0.75 * z2_floor.mean() and z2.mean() < 2.2, (z2_floor.mean(),
                                                                                               z2.mean())
     assert np.median(occ[:, 3]) > 0.3
+
+
+def test_hidden_part_sigmas_in_noisy_frames_use_the_area_before_the_pre_blur(detector):
+    """Under the noise condition the pre-blur grows to 9 px and fills the hidden part of an occluded blob back in;
+    the area before the blur still shows it.  Measured (41 occluded detections): median major-axis sigma 1.73 px
+    (0.20 with the blurred area), mean 2-D z^2 4.79 with the 0.5 px floor alone, 3.32 with the sigmas."""
+    occ = _tracked_centre_errors("occluded_noise", detector)
+    occ = occ[occ[:, 0] < 0.99]
+    assert len(occ) >= 30
+    z2_floor, z2 = _centre_z2(occ)
+    assert np.median(occ[:, 3]) > 1.0 and z2.mean() < 0.8 * z2_floor.mean(), (np.median(occ[:, 3]), z2.mean(),
+                                                                              z2_floor.mean())
