@@ -432,12 +432,13 @@ def widen_hue_edges(images: dict[str, list], ranges: dict[str, ColorRange], para
         moves = (0,) + tuple(params.hue_widen_levels)
         tried = {c: {"move": [], "edge": [], "found": [], "false": []} for c in COLORS}
         for m in moves:
-            moved = {c: dataclasses.replace(r, **{side: (getattr(r, side) + sign * min(m, room[c][side])) % 256})
+            capped = {c: min(m, room[c][side]) for c in ranges}
+            moved = {c: dataclasses.replace(r, **{side: (getattr(r, side) + sign * capped[c]) % 256})
                      for c, r in ranges.items()}
             th = ColorThresholds(blob=moved, paper=paper, source="calibration")
             scores = _score_set(images, th)
             for c in COLORS:
-                mc = min(m, room[c][side])
+                mc = capped[c]
                 if tried[c]["move"] and tried[c]["move"][-1] == mc:
                     continue                     # capped: the same edge as the previous move
                 tried[c]["move"].append(mc)

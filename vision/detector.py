@@ -285,8 +285,8 @@ class CentreBiasParams:
     widens it), so f is 0 there.  In a noisy frame the wider pre-blur (up to 9 px, :func:`feature_blur_px`)
     fills a hidden part back in, so there the area is the blob's before the blur (scaled by the ratio of its
     deblurred moment axes' product to its own); in quiet frames that scaling gave unoccluded markers sigmas
-    in the closed loop, so it is not used there.  The shortfall persists from frame to frame while the same part stays
-    hidden: a bias the fix's covariance must carry, not noise that averages out.  Measured on rendered
+    in the closed loop, so it is not used there.  The shortfall persists from frame to frame while the same
+    part stays hidden: a bias the fix's covariance must carry, not noise that averages out.  Measured on rendered
     glide-path frames (20-200 m, predicted-position hints 0.5 m off; `vision/README.md`): 40 %-occluded
     markers' centre errors along the major / minor axis, rms 0.79 / 0.85 px, had mean (error / sigma)^2
     1.46 / 1.21 with the pose's 0.5 px floor alone and 0.51 / 0.98 with these sigmas added; unoccluded
@@ -902,6 +902,7 @@ class MarkerDetector:
         x0, y0 = region.x0, region.y0
         img = image[region.y0:region.y1, region.x0:region.x1]
         blur_px = feature_blur_px(img, self.params.features)
+        quiet = blur_px == (self.params.features.pre_blur_w_px, self.params.features.pre_blur_h_px)
         ground = None if camera is None or R_cam_to_runway is None else ground_blocks(
             camera=camera, R_cam_to_runway=R_cam_to_runway, x0=x0, y0=y0, w=img.shape[1], h=img.shape[0],
             params=self.params.features)
@@ -979,10 +980,8 @@ class MarkerDetector:
                     return False
                 # in a noisy frame the wider pre-blur fills a hidden part back in: there the area is the blob's
                 # before the blur (scaled by its deblurred moment axes); a quiet frame's own blob is the measure
-                fp = self.params.features
-                quiet = blur_px == (fp.pre_blur_w_px, fp.pre_blur_h_px)
                 shape_sigmas = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
-                                                  area_px=area if quiet else area * (da * db) / (a * b),
+                                                  area_px2=area if quiet else area * (da * db) / (a * b),
                                                   angle_rad=ang, radius_px=region.radius_px(color))
             # chroma contrast against a ring around the blob
             r = bp.ring_px
@@ -1127,7 +1126,7 @@ class MarkerDetector:
         mask = (in_hue & (chroma >= thr) & (d_max >= sp.sign_frac * chroma)
                 & (d_min <= -sp.sign_frac * chroma)).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        best, best_mass, best_area = None, 0.0, 0.0
+        best, best_mass = None, 0.0
         for i in range(1, n):
             bx, by, bw, bh, area = (int(v) for v in stats[i])
             if area < bp.min_area_px or bx == 0 or by == 0 or bx + bw == mask.shape[1] or by + bh == mask.shape[0]:
@@ -1149,12 +1148,12 @@ class MarkerDetector:
             if mass > best_mass:
                 u, v = _coverage_weighted_centre(chroma[by:by + bh, bx:bx + bw], blob=blob, base=0.0,
                                                  origin=(bx + X0 + origin[0], by + Y0 + origin[1]), fallback=(u, v))
-                best, best_mass, best_area = (u, v, a, bb, ang), mass, float(area)
+                best, best_mass = (u, v, a, ang, float(area)), mass
         if best is None:
             return None
-        u, v, a, bb, ang = best
+        u, v, a, ang, area = best
         sm, sn, angle = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
-                                           area_px=best_area, angle_rad=ang, radius_px=pred.radius_px)
+                                           area_px2=area, angle_rad=ang, radius_px=pred.radius_px)
         return MarkerDetection(color=pred.color, u_px=u, v_px=v, radius_px=float(a), score=sp.score, t_s=t_s,
                                shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle)
 
@@ -1165,7 +1164,7 @@ class MarkerDetector:
             if len(cnt) >= 3:                    # 1-2 pixel specks: below any marker size (most contours)
                 test(cnt, mask=mask, origin=origin, color=color, reject=reject)
 
-    def _shape_sigmas(self, *, camera, R_cam_to_runway, u: float, v: float, area_px: float, angle_rad: float,
+    def _shape_sigmas(self, *, camera, R_cam_to_runway, u: float, v: float, area_px2: float, angle_rad: float,
                       radius_px: float | None) -> tuple[float, float, float]:
         """(sigma along the major axis, sigma along the minor axis, major-axis angle) of a tracked blob's centre
         from its area's shortfall against the expected ground disc (:class:`CentreBiasParams`); nans when off,
@@ -1177,7 +1176,7 @@ class MarkerDetector:
         if shape is None:
             return math.nan, math.nan, math.nan
         b_exp = max(shape[0] * radius_px, cp.min_minor_px)
-        f = max(0.0, 1.0 - area_px / (math.pi * radius_px * b_exp))
+        f = max(0.0, 1.0 - area_px2 / (math.pi * radius_px * b_exp))
         k = cp.sigma_per_shortfall
         return k * f * radius_px, k * f * b_exp, float(angle_rad)
 

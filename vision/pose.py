@@ -279,11 +279,11 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     # attitude needs them (below); its own unknowns are the position columns
     J_full = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=True)
     J = J_full if with_rot else np.ascontiguousarray(J_full[:, 3:])
-    info = J.T @ (w[:, None] * J)
+    WJ = w[:, None] * J
+    info = J.T @ WJ
     if np.linalg.cond(info) > params.max_condition:
         return None
     info_inv = np.linalg.inv(info)
-    WJ = w[:, None] * J
     meat = sum(WJ[2 * i:2 * i + 2].T @ C_px[i] @ WJ[2 * i:2 * i + 2] for i in range(n))
     cov = info_inv @ meat @ info_inv
     cov = 0.5 * (cov + cov.T)
