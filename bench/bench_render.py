@@ -161,7 +161,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--conditions", nargs="*", default=None, choices=CONDITION_CHOICES,
-                    help="conditions to time together (default: each one separately, then all but motion_blur)")
+                    help="conditions to time together (default: each one separately, then all but motion_blur, "
+                         "then all)")
     ap.add_argument("--sizes", nargs="*", default=["640x480", "1280x720", "1280x960"], metavar="WxH")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override, e.g. camera.antialiasing_samples=1 (repeatable)")
@@ -182,7 +183,8 @@ def main(argv=None) -> int:
     if args.conditions is not None:
         sets = [tuple(args.conditions)]
     else:
-        sets = [(c,) for c in CONDITION_CHOICES] + [tuple(c for c in CONDITION_CHOICES if c != "motion_blur")]
+        sets = ([(c,) for c in CONDITION_CHOICES] + [tuple(c for c in CONDITION_CHOICES if c != "motion_blur")]
+                + [tuple(CONDITION_CHOICES)])
     for width, height in sizes:
         ref = trivial_reference_ms(width=width, height=height, frames=args.frames)
         print(f"--- {width}x{height}, {args.frames} frames along the approach; median / p90 ms per frame; "

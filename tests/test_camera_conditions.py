@@ -246,7 +246,7 @@ def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps)
     bands = pipe.blur_levels(pipe.blur_fields(state=moving)[2])
     assert 2 ** len(bands) >= extent                  # the most-moving rows get at most 1 px between samples
     assert all(a0 <= a1 and b1 <= b0 for (a0, b0), (a1, b1) in zip(bands, bands[1:]))   # nested levels
-    fast = encode_linear(pipe._motion_blur(lin.copy(), state=moving)).astype(np.float64)   # blurs in place
+    fast = encode_linear(pipe._motion_blur(lin.copy(), plan=pipe._blur_plan(state=moving))).astype(np.float64)   # blurs in place
     ref = encode_linear(_direct_blur(pipe, lin, state=moving, samples=64)).astype(np.float64)
     m = int(math.ceil(extent))                       # the border strip, where the doubling replicates differently
     err = np.abs(fast - ref)[m:-m, m:-m]
@@ -262,7 +262,7 @@ def test_camera_motion_blur_on_16_bit_levels_matches_the_float_blur(rig, q_radps
     scenario, renderer, state, base = rig
     moving = _flying(state, q_radps=q_radps)
     pipe = renderer.pipeline
-    blurred = pipe._motion_blur(cv2.LUT(base.image_rgb, srgb_decode_lut()), state=moving)
+    blurred = pipe._motion_blur(cv2.LUT(base.image_rgb, srgb_decode_lut()), plan=pipe._blur_plan(state=moving))
     ref = encode_linear(blurred)
     out = apply(renderer, base, ("motion_blur",), state=moving)      # the encoded frame: blurred on 16-bit levels
     diff = np.abs(out.astype(np.int16) - ref)

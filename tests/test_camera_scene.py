@@ -142,6 +142,48 @@ def test_camera_begun_frame_finished_after_other_work_is_the_synchronous_frame()
             r.finish()
 
 
+STACK_TWICE_BLURRED = ("dim", "glare", "motion_blur", "lens_flare", "dark_gradient", "motion_blur", "noise")
+
+
+def test_camera_conditions_prepared_during_the_raster_give_the_frame_of_apply():
+    """begin() prepares the conditions' pose work (overlays, blur maps, noise words) while Mesa draws; finish()
+    runs the pixel passes: the frame is that of render_view + pipeline.apply on a pipeline seeded alike, with
+    two affine runs and two motion blurs in one plan."""
+    sc = scenario_with("imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12", width=320, height=240)
+    states = [approach_state(sc, distance_m=d) for d in (150.0, 40.0)]
+    moving = [dataclasses.replace(st, omega_body_radps=np.array([0.05, 0.4, 0.02])) for st in states]
+    with (CameraRenderer.from_scenario(sc, rng=np.random.default_rng(3)) as a,
+          CameraRenderer.from_scenario(sc, rng=np.random.default_rng(3)) as b):
+        for st in moving:
+            frame = a.render(st, conditions=STACK_TWICE_BLURRED)
+            R, p = b.camera.pose_in_runway(R_body_to_runway=st.R_body_to_runway, p_body_runway_m=st.p_runway_m)
+            plain = b.render_view(R_cam_to_runway=R, p_cam_runway_m=p)
+            ref = b.pipeline.apply(plain, conditions=STACK_TWICE_BLURRED, R_cam_to_runway=R, p_cam_runway_m=p,
+                                   state=st)
+            assert np.array_equal(frame.image_rgb, ref)
+            assert np.abs(ref.astype(int) - plain).mean() > 5.0        # the conditions did change the frame
+
+
+def test_camera_plan_steps_keep_their_maps_and_overlays_apart():
+    """A plan holds every run's overlay and every blur's maps at once (kept buffers per step): no two of them
+    share memory, or the second would overwrite the first before the pixels are done."""
+    sc = scenario_with("imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12", width=320, height=240)
+    st = dataclasses.replace(approach_state(sc, distance_m=60.0), omega_body_radps=np.array([0.05, 0.4, 0.02]))
+    with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(3)) as r:
+        R, p = r.camera.pose_in_runway(R_body_to_runway=st.R_body_to_runway, p_body_runway_m=st.p_runway_m)
+        plan = r.pipeline.prepare(conditions=STACK_TWICE_BLURRED, R_cam_to_runway=R, p_cam_runway_m=p, state=st)
+    kinds = [kind for kind, *_ in plan.steps]
+    assert kinds.count("blur_linear") == 2 and kinds.count("concrete") == 2 and kinds.count("encode") == 1
+    arrays = []
+    for kind, *args in plan.steps:
+        if kind in ("concrete", "encode") and args[0].overlay is not None:
+            arrays.append(args[0].overlay)
+        elif kind == "blur_linear":
+            arrays += [m for _, _, xa, xw in args[0].first for m in (xa, xw)] + [m for _, m in args[0].finer]
+    assert len(arrays) >= 6
+    assert not any(np.shares_memory(x, y) for i, x in enumerate(arrays) for y in arrays[i + 1:])
+
+
 def test_camera_render_approach_frame_writes_a_png(tmp_path):
     sc = scenario_with(width=160, height=120)
     out = tmp_path / "approach.png"

@@ -13,6 +13,10 @@ works on 16-bit linear levels instead, decoded and encoded by table.  A run
 of consecutive linear conditions (dim, exposures, gradients, glare,
 lens_flare) is one affine map of the radiance, collected as the conditions
 come and applied in three passes over the frame (:class:`_AffineRun`).
+What does not need the image (the overlays, gain maps, motion-blur maps and
+noise words of the camera pose) is done first, by :meth:`ImagingPipeline.prepare`,
+which the renderer calls while the rasteriser draws; :meth:`ImagingPipeline.execute`
+then makes the passes over the pixels.
 
 ========================  ===================================================================
 condition                 what it does (parameters in ``[imaging]``)
@@ -50,6 +54,7 @@ from __future__ import annotations
 
 import colorsys
 import functools
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -229,6 +234,38 @@ class _AffineRun:
         return self.matrix is None and self.gain == 1.0 and not self.evs and self.overlay is None
 
 
+@dataclass(frozen=True)
+class _RunParts:
+    """An :class:`_AffineRun` ready for the pixels: out = f (C lin + o / f)."""
+
+    matrix: np.ndarray | None          # C (3, 3) float32 with the uniform gain folded in, None for the identity
+    factor: np.ndarray | float         # f: an (H, W, 3) float32 map or a number
+    overlay: np.ndarray | None         # o / f, (H, W, 3) float32 linear radiance, None for none
+
+
+@dataclass(frozen=True)
+class BlurPlan:
+    """A frame's motion blur as remaps (:meth:`ImagingPipeline._blur_plan`): the image rows [start, stop) of each
+    level (:meth:`ImagingPipeline.blur_levels`), the first level's runs of rows (r0, r1, map into the
+    accumulator, map into the other half; rows of the outer band) and each finer level's (rows of the band,
+    map); maps (rows, W, 2) float32 for cv2.remap, views of the pipeline's kept buffers."""
+
+    bands: tuple[tuple[int, int], ...]
+    first: tuple[tuple[int, int, np.ndarray, np.ndarray], ...]
+    finer: tuple[tuple[slice, np.ndarray], ...]
+
+
+@dataclass(frozen=True)
+class FramePlan:
+    """A frame's imaging conditions as passes over its pixels (:meth:`ImagingPipeline.prepare`): each step is
+    (kind, *arguments), kind one of "lut" (8-bit table), "blur_levels" / "blur_linear" (motion blur of the
+    encoded / linear frame, a :data:`BlurPlan`), "to_linear", "concrete" / "encode" (an affine run's
+    :class:`_RunParts`, applied in linear light / in the encode) and "noise" (the frame's 16-bit words)."""
+
+    shape: tuple[int, int, int]
+    steps: tuple[tuple, ...]
+
+
 class ImagingPipeline:
     """Applies the imaging conditions of one run to rendered frames.
 
@@ -271,45 +308,70 @@ class ImagingPipeline:
 
     def apply(self, image_rgb: np.ndarray, *, conditions: tuple[str, ...], R_cam_to_runway: np.ndarray,
               p_cam_runway_m: np.ndarray, state=None) -> np.ndarray:
-        """The image under ``conditions`` (uint8 RGB in, uint8 RGB out).
+        """The image under ``conditions`` (uint8 RGB in, uint8 RGB out): :meth:`prepare` then :meth:`execute`.
 
         ``state`` (an :class:`sim.messages.AircraftState`) supplies the motion for
         motion_blur; without it motion_blur leaves the frame sharp.
-
-        The linear conditions (dim, exposures and gradients on the linear image, glare, lens_flare) are
-        affine in the radiance: a run of them is collected as one map (:class:`_AffineRun`) and applied in
-        three passes over the frame at the next other condition or at the encode, whatever their number.
         """
-        if image_rgb.shape != self.shape or image_rgb.dtype != np.uint8:
-            raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
-                             f"render at the camera's resolution")
-        img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
+        plan = self.prepare(conditions=conditions, R_cam_to_runway=R_cam_to_runway, p_cam_runway_m=p_cam_runway_m,
+                            state=state)
+        return self.execute(image_rgb, plan)
+
+    def prepare(self, *, conditions: tuple[str, ...], R_cam_to_runway: np.ndarray, p_cam_runway_m: np.ndarray,
+                state=None) -> FramePlan:
+        """Everything of a frame's conditions that does not need its image: the overlays, gain maps, motion-blur
+        fields and noise words of the camera pose, as the steps :meth:`execute` applies to the image.
+
+        The renderer calls it while Mesa's threads rasterise the frame (:meth:`CameraRenderer.begin`), so this
+        work overlaps the rasterisation.  The Generator is drawn here, once per frame in frame order, as
+        :meth:`apply` always drew it.  Plans must be executed in the order they were prepared, each before the
+        next is prepared (they share the pipeline's kept buffers).
+
+        The steps follow the domain the frame is in: encoded 8-bit, 16-bit linear levels (motion_blur of an
+        encoded frame) or float32 linear radiance.  The linear conditions (dim, exposures and gradients on the
+        linear image, glare, lens_flare) are affine in the radiance: a run of them is collected as one map
+        (:class:`_AffineRun`) and applied in three passes over the frame at the next other condition or at the
+        encode, whatever their number.
+        """
+        steps: list[tuple] = []
+        domain = "encoded"                             # "encoded", "levels" (16-bit linear) or "linear" (float32)
         run = _AffineRun()
         for cond in conditions:
             if cond == "normal":
                 continue
             if cond == "motion_blur":
-                if lin is None and levels is None:
+                blur = None if state is None else self._blur_plan(state=state, slot=len(steps))
+                if domain == "encoded":
                     # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
-                    if state is not None:
-                        levels = self._motion_blur_encoded(img, state=state)
+                    if blur is not None:
+                        steps.append(("blur_levels", blur))
+                        domain = "levels"
                     continue
                 if state is not None:
-                    lin = self._motion_blur(self._concrete(self._linear(img, lin=lin, levels=levels), run),
-                                            state=state)
-                    levels, run = None, _AffineRun()
+                    if domain != "linear":
+                        steps.append(("to_linear",))
+                    if not run.empty:
+                        steps.append(("concrete", self._run_parts(run, slot=len(steps))))
+                    if blur is not None:
+                        steps.append(("blur_linear", blur))
+                    domain, run = "linear", _AffineRun()
                 continue
             if cond == "noise":
-                img = self._encoded(img, lin=lin, levels=levels, run=run)
-                lin, levels, run = None, None, _AffineRun()
-                img = self._noise(img)
+                if domain != "encoded":
+                    steps.append(("encode", self._run_parts(run, slot=len(steps))))
+                domain, run = "encoded", _AffineRun()
+                words = self._noise_words()
+                if words is not None:
+                    steps.append(("noise", words))
                 continue
-            if cond in ("high_exposure", "low_exposure") and lin is None and levels is None:
-                img = cv2.LUT(img, self._gain_lut(2.0 ** self._ev(cond)))    # on the encoded frame: clips here
+            if cond in ("high_exposure", "low_exposure") and domain == "encoded":
+                steps.append(("lut", self._gain_lut(2.0 ** self._ev(cond))))    # on the encoded frame: clips here
                 continue
             if cond not in LINEAR_CONDITIONS:
                 raise ValueError(f"unknown imaging condition {cond!r}; choose from sim.camera_params.CONDITION_CHOICES")
-            lin, levels = self._linear(img, lin=lin, levels=levels), None
+            if domain != "linear":
+                steps.append(("to_linear",))
+                domain = "linear"
             if cond == "dim":
                 self._add_matrix(run, self._dim_matrix())
             elif cond in ("high_exposure", "low_exposure"):
@@ -320,7 +382,32 @@ class ImagingPipeline:
                 self._add_overlay(run, self.glare_overlay(R_cam_to_runway=R_cam_to_runway))
             elif cond == "lens_flare":
                 self._add_overlay(run, self.flare_overlay(R_cam_to_runway=R_cam_to_runway))
-        return self._encoded(img, lin=lin, levels=levels, run=run)
+        if domain != "encoded":
+            steps.append(("encode", self._run_parts(run, slot=len(steps))))
+        return FramePlan(shape=self.shape, steps=tuple(steps))
+
+    def execute(self, image_rgb: np.ndarray, plan: FramePlan) -> np.ndarray:
+        """The image (uint8 RGB, the camera's shape) under a :meth:`prepare`-d plan: the passes over the pixels."""
+        if image_rgb.shape != self.shape or image_rgb.dtype != np.uint8:
+            raise ValueError(f"expected a {self.shape} uint8 image, got {image_rgb.shape} {image_rgb.dtype}; "
+                             f"render at the camera's resolution")
+        img, lin, levels = image_rgb, None, None      # levels: 16-bit linear image of motion_blur on the encoded one
+        for kind, *args in plan.steps:
+            if kind == "lut":
+                img = cv2.LUT(img, args[0])
+            elif kind == "blur_levels":
+                levels = self._motion_blur_encoded(img, plan=args[0])
+            elif kind == "to_linear":
+                lin, levels = self._linear(img, lin=lin, levels=levels), None
+            elif kind == "concrete":
+                lin = self._concrete(lin, args[0])
+            elif kind == "blur_linear":
+                lin = self._motion_blur(lin, plan=args[0])
+            elif kind == "encode":
+                img, lin, levels = self._encoded(img, lin=lin, levels=levels, parts=args[0]), None, None
+            elif kind == "noise":
+                img = self._noise(img, words=args[0])
+        return img
 
     def _ev(self, cond: str) -> float:
         """The exposure value (EV, stops) of a multiplicative condition (exposures, gradients)."""
@@ -366,10 +453,11 @@ class ImagingPipeline:
         if overlay is not None:
             run.overlay = overlay if run.overlay is None else cv2.add(run.overlay, overlay)
 
-    def _run_parts(self, run: _AffineRun) -> tuple[np.ndarray | None, np.ndarray | float, np.ndarray | None]:
+    def _run_parts(self, run: _AffineRun, *, slot: int) -> _RunParts:
         """The run as (matrix or None, factor f: a full-resolution map or a number, o / f full-resolution or
         None), with the uniform gain folded into the matrix where there is one and into f otherwise; f's
-        maps are kept per (gain, EVs)."""
+        maps are kept per (gain, EVs), o / f in a kept buffer per ``slot`` (the step's place in the plan: a
+        plan holds several runs' overlays at once)."""
         matrix, gain = run.matrix, run.gain
         if matrix is not None:
             matrix, gain = (gain * matrix).astype(np.float32), 1.0
@@ -388,8 +476,9 @@ class ImagingPipeline:
         if run.overlay is not None:
             h, w = self.camera.height_px, self.camera.width_px
             small = (run.overlay / coarse).astype(np.float32)
-            overlay = cv2.resize(small, (w, h), dst=self._buffer("overlay", channels=3), interpolation=cv2.INTER_LINEAR)
-        return matrix, factor, overlay
+            overlay = cv2.resize(small, (w, h), dst=self._buffer(f"overlay_{slot}", channels=3),
+                                 interpolation=cv2.INTER_LINEAR)
+        return _RunParts(matrix=matrix, factor=factor, overlay=overlay)
 
     def _mixed(self, lin: np.ndarray, matrix: np.ndarray | None) -> np.ndarray:
         """C lin, into the other of two kept buffers (lin itself when C is None)."""
@@ -398,19 +487,16 @@ class ImagingPipeline:
         other = "mixed" if lin is not self._buffers.get("mixed") else "linear"
         return cv2.transform(lin, matrix, dst=self._buffer(other, channels=3))
 
-    def _before_factor(self, lin: np.ndarray, run: _AffineRun) -> tuple[np.ndarray, np.ndarray | float]:
+    def _before_factor(self, lin: np.ndarray, parts: _RunParts) -> tuple[np.ndarray, np.ndarray | float]:
         """C lin + o / f (in a kept buffer) and the factor f still to apply (:meth:`_run_parts`)."""
-        matrix, factor, overlay = self._run_parts(run)
-        lin = self._mixed(lin, matrix)
-        if overlay is not None:
-            lin = cv2.add(lin, overlay, dst=lin)
-        return lin, factor
+        lin = self._mixed(lin, parts.matrix)
+        if parts.overlay is not None:
+            lin = cv2.add(lin, parts.overlay, dst=lin)
+        return lin, parts.factor
 
-    def _concrete(self, lin: np.ndarray, run: _AffineRun) -> np.ndarray:
+    def _concrete(self, lin: np.ndarray, parts: _RunParts) -> np.ndarray:
         """The linear image with the run applied: f (C lin + o / f)."""
-        if run.empty:
-            return lin
-        lin, factor = self._before_factor(lin, run)
+        lin, factor = self._before_factor(lin, parts)
         if isinstance(factor, np.ndarray):
             return cv2.multiply(lin, factor, dst=lin)
         if factor != 1.0:
@@ -418,12 +504,12 @@ class ImagingPipeline:
         return lin
 
     def _encoded(self, img: np.ndarray, *, lin: np.ndarray | None, levels: np.ndarray | None,
-                 run: _AffineRun) -> np.ndarray:
-        """The 8-bit image of whichever domain holds the frame (float32 ``lin`` with ``run`` still to apply,
-        16-bit ``levels`` or ``img``); the run's factor f goes into the encode's quantising multiply."""
+                 parts: _RunParts) -> np.ndarray:
+        """The 8-bit image of whichever domain holds the frame (float32 ``lin`` with the run's ``parts`` still to
+        apply, 16-bit ``levels`` or ``img``); the run's factor f goes into the encode's quantising multiply."""
         if lin is None:
             return img if levels is None else encode_levels(levels)
-        lin, factor = self._before_factor(lin, run)
+        lin, factor = self._before_factor(lin, parts)
         return encode_linear(lin, factor=factor, scratch=self._buffer("levels16", channels=3, dtype=np.uint16))
 
     def _gain_lut(self, gain: float) -> np.ndarray:
@@ -655,15 +741,15 @@ class ImagingPipeline:
             self._buffers[key] = np.stack([uu, vv], axis=-1).astype(np.float32)
         return self._buffers[key]
 
-    def _full_rows(self, coarse: np.ndarray, *, start: int, stop: int) -> np.ndarray:
+    def _full_rows(self, coarse: np.ndarray, *, start: int, stop: int, buffer: str) -> np.ndarray:
         """Image rows start..stop-1 of a padded coarse field interpolated to full resolution, (stop - start, W, 2):
 
             full(j) = coarse((j + 1/2) / s - 1/2),   j = 0 .. (n + 2p) s - 1,   image pixel j - p s
 
         (s = MOTION_GRID_PX, n coarse cells across, p = MOTION_GRID_PAD_CELLS), whose image window never
         reaches resize's clamped border.  Only the coarse rows these image rows interpolate between are
-        resized (the scale stays s, so each row's weights are those of the whole field's resize); a view of a
-        kept buffer, overwritten by the next call.
+        resized (the scale stays s, so each row's weights are those of the whole field's resize); a view of the
+        kept buffer named ``buffer``, overwritten by the next call with that name.
         """
         s, o = MOTION_GRID_PX, MOTION_GRID_PAD_CELLS * MOTION_GRID_PX
         first = (start + o + 0.5) / s - 0.5                 # coarse row coordinate of the first and last rows
@@ -671,7 +757,7 @@ class ImagingPipeline:
         j0, j1 = int(math.floor(first)), min(int(math.floor(last)) + 2, coarse.shape[0])
         rows = j1 - j0
         size = (coarse.shape[1] * s, rows * s)
-        buf = self._buffer("blur_rows", channels=2, size=(coarse.shape[1] * s, coarse.shape[0] * s))
+        buf = self._buffer(buffer, channels=2, size=(coarse.shape[1] * s, coarse.shape[0] * s))
         full = cv2.resize(coarse[j0:j1], size, dst=buf[:rows * s], interpolation=cv2.INTER_LINEAR)
         r = start + o - j0 * s
         return full[r:r + stop - start, o:o + self.camera.width_px]
@@ -708,7 +794,7 @@ class ImagingPipeline:
             bands.append((int(rows[0]), int(rows[-1]) + 1))
         return bands
 
-    def _motion_blur(self, lin: np.ndarray, *, state) -> np.ndarray:
+    def _motion_blur(self, lin: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
         """The mean of the mid-exposure image over the sweep, 2**L sub-exposures, by recursive doubling.
 
         out(x) = 2**-L sum_j I(M(x) + s_j D(x)),   s_j = (j + 1/2) 2**-L - 1/2,   j = 0 .. 2**L - 1
@@ -729,23 +815,19 @@ class ImagingPipeline:
         samples the frame differs by 0.1-0.2 levels of 255 on average, up to a
         few levels at sharp edges (tests/test_camera_conditions.py); within a
         blur length of the image border the replicated border enters once per
-        level.  Works on ``lin`` in place (the remaps read an RGBA copy of it).
+        level.  Works on ``lin`` in place (the remaps read an RGBA copy of it).  ``plan``: :meth:`_blur_plan`.
         """
-        plan = self._blur_plan(state=state)
-        if plan is None:
-            return lin
-        mid, sweep, bands = plan
         # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
         rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
-        acc = self._doubling(rgba, mid=mid, sweep=sweep, bands=bands)
-        a, b = bands[0]
+        acc = self._doubling(rgba, plan=plan)
+        a, b = plan.bands[0]
         # in place: the remaps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
         cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=lin[a:b])
         return lin
 
-    def _motion_blur_encoded(self, img: np.ndarray, *, state) -> np.ndarray | None:
+    def _motion_blur_encoded(self, img: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
         """:meth:`_motion_blur` of the encoded frame ``img`` on 16-bit linear levels: the (H, W, 3) uint16 levels
-        k = 65535 x radiance of the blurred frame, or None where it stays sharp.
+        k = 65535 x radiance of the blurred frame.
 
         k = round(65535 x decode(code)) by table (:func:`srgb_decode_lut16`, straight into 4 channels), the
         same doubling on the levels, and :func:`encode_levels` back without a float multiply: half the memory
@@ -754,14 +836,10 @@ class ImagingPipeline:
         full scale (against 1/255/12.92 between the darkest 8-bit codes): at most a code here and there
         moves by one against the float32 blur (tests/test_camera_conditions.py).
         """
-        plan = self._blur_plan(state=state)
-        if plan is None:
-            return None
-        mid, sweep, bands = plan
         rgba8 = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba8", channels=4, dtype=np.uint8))
         rgba = cv2.LUT(rgba8, self._decode16, dst=self._buffer("rgba16", channels=4, dtype=np.uint16))
-        acc = self._doubling(rgba, mid=mid, sweep=sweep, bands=bands)
-        (a, b), h = bands[0], self.camera.height_px
+        acc = self._doubling(rgba, plan=plan)
+        (a, b), h = plan.bands[0], self.camera.height_px
         levels = self._buffer("blurred16", channels=3, dtype=np.uint16)
         for rows in (slice(0, a), slice(b, h)):             # rows that move less than MIN_BLUR_PX
             if rows.stop > rows.start:
@@ -769,54 +847,73 @@ class ImagingPipeline:
         cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=levels[a:b])
         return levels
 
-    def _blur_plan(self, *, state) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]] | None:
-        """M and D of :meth:`blur_fields` and the :meth:`blur_levels` of the state's sweep, None if nothing
-        moves enough to blur."""
+    def _blur_plan(self, *, state, slot: int = 0) -> BlurPlan | None:
+        """The remaps of :meth:`_doubling` for the state's sweep (:meth:`blur_fields`, :meth:`blur_levels`), None
+        if nothing moves enough to blur.
+
+        Each remap's full-resolution map is interpolated straight from one coarse field (M + s0 D,
+        M + (s0 + 1/2) D over each run of rows with one s0, then grid + D / 2**l for level l), before the
+        image exists; the maps lie in kept buffers per ``slot`` (the step's place in the frame's plan) and
+        remap index.
+        """
         if self.imaging.motion_blur_exposure_s <= 0.0:
             return None
         mid, sweep, row_bound = self.blur_fields(state=state)
         bands = self.blur_levels(row_bound)
-        return (mid, sweep, bands) if bands else None
-
-    def _doubling(self, rgba: np.ndarray, *, mid: np.ndarray, sweep: np.ndarray,
-                  bands: list[tuple[int, int]]) -> np.ndarray:
-        """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
-        or 16-bit levels), along :meth:`blur_fields`' coarse M and D: the blurred rows of the outer band,
-        (b - a, W, 4), in a kept buffer of ``rgba``'s depth.  Each remap's map is interpolated straight from
-        one coarse field (M + s0 D, M + (s0 + 1/2) D, then grid + D / 2**l)."""
+        if not bands:
+            return None
         (a, b) = bands[0]
         levels = np.zeros(b - a, dtype=np.float32)           # how many levels each row of the band gets
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
         s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
+        maps = itertools.count()
+
+        def full_rows(coarse: np.ndarray, *, start: int, stop: int) -> np.ndarray:
+            return self._full_rows(coarse, start=start, stop=stop, buffer=f"blur_map_{slot}_{next(maps)}")
+
+        # the first level over each run of rows with one s0 (the bands' edges bound a few runs): rows r0..r1-1
+        # of the band, the maps into the accumulator and into the other half
+        edges = np.flatnonzero(np.diff(s0)) + 1
+        first = tuple((r0, r1, full_rows(cv2.scaleAdd(sweep, float(s0[r0]), mid), start=a + r0, stop=a + r1),
+                       full_rows(cv2.scaleAdd(sweep, float(s0[r0]) + 0.5, mid), start=a + r0, stop=a + r1))
+                      for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]))
+        grid = self._coarse_index_grid() - np.array([0.0, a], dtype=np.float32)   # the band's own rows (y - a)
+        finer = tuple((slice(start - a, stop - a),
+                       full_rows(cv2.scaleAdd(sweep, 0.5 ** level, grid), start=start, stop=stop))
+                      for level, (start, stop) in enumerate(bands[1:], start=2))
+        return BlurPlan(bands=tuple(bands), first=first, finer=finer)
+
+    def _doubling(self, rgba: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
+        """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
+        or 16-bit levels), along the maps of :meth:`_blur_plan`: the blurred rows of the outer band,
+        (b - a, W, 4), in a kept buffer of ``rgba``'s depth."""
+        (a, b) = plan.bands[0]
         depth = rgba.dtype
         warped = self._buffer(f"warped_{depth.name}", channels=4, dtype=depth)
         acc = self._buffer(f"acc_{depth.name}", channels=4, dtype=depth)[:b - a]   # row j is image row a + j
-        # the first level over each run of rows with one s0 (the bands' edges bound a few runs)
-        edges = np.flatnonzero(np.diff(s0)) + 1
-        for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]):
-            c = float(s0[r0])
-            for offset, dst in ((c, acc), (c + 0.5, warped)):
-                xy = self._full_rows(cv2.scaleAdd(sweep, offset, mid), start=a + r0, stop=a + r1)
+        for r0, r1, xy_acc, xy_warped in plan.first:
+            for xy, dst in ((xy_acc, acc), (xy_warped, warped)):
                 cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=dst[r0:r1], borderMode=cv2.BORDER_REPLICATE)
         cv2.addWeighted(acc, 0.5, warped[:b - a], 0.5, 0.0, dst=acc)
-        grid = self._coarse_index_grid() - np.array([0.0, a], dtype=np.float32)   # acc's own rows (y - a)
-        for level, (start, stop) in enumerate(bands[1:], start=2):
-            rows = slice(start - a, stop - a)                # in the band's own row numbers
-            xy = self._full_rows(cv2.scaleAdd(sweep, 0.5 ** level, grid), start=start, stop=stop)
+        for rows, xy in plan.finer:
             cv2.remap(acc, xy, None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
             cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
         return acc
 
-    def _noise(self, img: np.ndarray) -> np.ndarray:
-        a = self.imaging.noise_amplitude_dn
-        if a <= 0.0:
-            return img
-        # U(-a, a) as 16-bit integers k: the centre of bin k of 65536 across [-a, a), so a step of 2a / 65536 DN;
+    def _noise_words(self) -> np.ndarray | None:
+        """A frame's uniform 16-bit words k, (H, W, 3) uint16, for :meth:`_noise`; None without noise
+        (noise_amplitude_dn 0: nothing is drawn)."""
+        if self.imaging.noise_amplitude_dn <= 0.0:
+            return None
         # each raw 64-bit output of the Generator's bit generator is four independent uniform 16-bit words
-        # (0.44 ms a 640x480 frame, against 0.79 for Generator.integers and 1.3 for float32 uniforms); added and
-        # rounded to 8 bits in one pass
-        n = img.size
-        k = self.rng.bit_generator.random_raw(-(-n // 4)).view(np.uint16)[:n].reshape(img.shape)
+        # (0.44 ms a 640x480 frame, against 0.79 for Generator.integers and 1.3 for float32 uniforms)
+        n = int(np.prod(self.shape))
+        return self.rng.bit_generator.random_raw(-(-n // 4)).view(np.uint16)[:n].reshape(self.shape)
+
+    def _noise(self, img: np.ndarray, *, words: np.ndarray) -> np.ndarray:
+        """U(-a, a) added to the encoded frame: word k is the centre of bin k of 65536 across [-a, a), a step of
+        2a / 65536 DN; added and rounded to 8 bits in one pass."""
+        a = self.imaging.noise_amplitude_dn
         step = 2.0 * a / NOISE_LEVELS
-        return cv2.addWeighted(k, step, img, 1.0, -a + 0.5 * step, dtype=cv2.CV_8U)
+        return cv2.addWeighted(words, step, img, 1.0, -a + 0.5 * step, dtype=cv2.CV_8U)

@@ -43,7 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.camera.conditions import ImagingPipeline
+from sim.camera.conditions import FramePlan, ImagingPipeline
 from sim.camera.gl import RenderError, import_pyrender, make_offscreen_renderer
 from sim.camera.scene import DISC_SEGMENTS, SceneGeometry, build_scene_geometry
 from sim.camera_params import CameraParams, ImagingParams
@@ -98,7 +98,7 @@ class _BegunFrame(NamedTuple):
     state: AircraftState
     R_cam_to_runway: np.ndarray
     p_cam_runway_m: np.ndarray
-    conditions: tuple[str, ...]
+    plan: FramePlan             # its imaging conditions, prepared while the rasteriser draws
     image: object               # the (H, W, 3) uint8 image, or DEFERRED until the read-back
 
 
@@ -647,8 +647,9 @@ class CameraRenderer:
         if conditions is None:
             conditions = self.pipeline.conditions_at(p_cam_runway_m=p_cam, t_s=state.t_s)
         image = self._draw(R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, defer=True)
-        self._pending = _BegunFrame(state=state, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, conditions=conditions,
-                                    image=image)
+        # the conditions' pose-dependent work (overlays, blur fields, noise words) while Mesa's threads draw
+        plan = self.pipeline.prepare(conditions=conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, state=state)
+        self._pending = _BegunFrame(state=state, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam, plan=plan, image=image)
 
     def finish(self) -> CameraFrame:
         """The frame started by :meth:`begin`: read back, under its imaging conditions."""
@@ -657,8 +658,7 @@ class CameraRenderer:
         begun, self._pending = self._pending, None
         state, R_cam, p_cam = begun.state, begun.R_cam_to_runway, begun.p_cam_runway_m
         image = self._read_back() if begun.image is DEFERRED else begun.image
-        image = self.pipeline.apply(image, conditions=begun.conditions, R_cam_to_runway=R_cam, p_cam_runway_m=p_cam,
-                                    state=state)
+        image = self.pipeline.execute(image, begun.plan)
         image.flags.writeable = False
         return CameraFrame(tick=state.tick, t_s=state.t_s, image_rgb=image, p_cam_runway_m=frozen_array(p_cam, (3,)),
                            R_cam_to_runway=frozen_array(R_cam, (3, 3)))
