@@ -382,3 +382,45 @@ def test_coverage_weighted_centre_against_the_exact_centre():
         # 0.035) -> (0.026, 0.044), 8 x 2 (0.078, 0.037) -> (0.018, 0.031), 10 x 3 (0.076, 0.030) -> (0.015, 0.018)
         assert rms["weighted"].max() < 0.06, (a_px, b_px, rms)
         assert np.linalg.norm(rms["weighted"]) < 0.6 * np.linalg.norm(rms["binary"]), (a_px, b_px, rms)
+
+
+def _marker_on_ghost(*, marker: bool, seed: int, ghost_rgb=(45.0, 8.0, 5.0), ghost_centre=(300.0, 240.0),
+                     ghost_radius_px=70.0, marker_centre=(345.0, 262.0), marker_radius_px=14.0) -> np.ndarray:
+    """A gray floor with a soft additive red lens ghost (the renderer's disc profile) and, if ``marker``, a red
+    paint disc (4x4 supersampled coverage) lying on the ghost's flank."""
+    rng = np.random.default_rng(seed)
+    h, w = 480, 640
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32) + 0.5
+    img = np.full((h, w, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (h, w, 1)).astype(np.float32)
+    if marker:
+        sub = (np.arange(4) + 0.5) / 4 - 0.5
+        cov = sum((np.hypot(xx + dx - marker_centre[0], yy + dy - marker_centre[1]) <= marker_radius_px)
+                  .astype(np.float32) for dx in sub for dy in sub) / 16.0
+        img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+    r = np.hypot(xx - ghost_centre[0], yy - ghost_centre[1]) / ghost_radius_px
+    profile = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
+    img += profile[..., None] * np.array(ghost_rgb, np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
+    """A red marker on a red ghost's flank: the calibrated mask holds both as one blob, which fails the shape
+    and contrast tests; split at the Otsu level of its own chroma (SplitParams), the marker is found where it
+    is, and the ghost alone is no marker with or without the split."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    with_split = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), split=dataclasses.replace(DetectorParams().split, enabled=False)))
+    for seed in range(3):
+        for centre in ((345.0, 262.0), (355.0, 280.0)):
+            img = _marker_on_ghost(marker=True, seed=seed, marker_centre=centre)
+            dets = with_split.detect(img)
+            # measured: one red detection, centre within 0.1 px, semi-major 14.0 px
+            assert [d.color for d in dets] == ["red"], dets
+            assert math.hypot(dets[0].u_px - centre[0], dets[0].v_px - centre[1]) < 0.5
+            assert dets[0].radius_px == pytest.approx(14.0, abs=1.0)
+            assert without.detect(img) == []                 # the merged blob fails: the marker is missed
+            ghost = _marker_on_ghost(marker=False, seed=seed, marker_centre=centre)
+            assert with_split.detect(ghost) == [] and without.detect(ghost) == []

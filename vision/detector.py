@@ -224,6 +224,31 @@ class HysteresisParams:
 
 
 @dataclass(frozen=True)
+class SplitParams:
+    """A blob of the calibrated mask that fails a shape or contrast test, split at a higher chroma: a marker
+    merged with a softer patch of its own hue (a flare ghost it lies on, a tinted stain or occluder touching
+    it) is the blob's high-chroma core.  The blob's own chroma values are split in two by Otsu's threshold
+    (the level that best separates them into two classes) and the outer contours of the pixels above it are
+    tested as blobs, once (no further split).  A part must also be larger and score higher than a blob must
+    (a split finds round cores in textured grass and in soft lens-flare rings too, mostly small and of low
+    contrast); of several passing parts of one blob the best-scoring is kept.  Measured on the bench's paper
+    and approach sets, seeds 0 and 1 (which these limits were read from) and 2 (held out): see vision/README.md."""
+
+    enabled: bool = True
+    min_area_px: int = 40           # px^2, 0-: only blobs of at least this many pixels are split (a part must
+                                    # still be a marker: BlobParams.min_area_px and up)
+    min_level_gap: int = 8          # chroma levels (0-255), 0-: the threshold must lie this far above the
+                                    # colour's sat_min, or the split is the calibrated mask again
+    reasons: tuple[str, ...] = ("fill", "contrast", "axis_ratio", "rect_like", "local_noise")
+                                    # the rejections that split (the rest: the blob is too small, too large or cut;
+                                    # too large: grass and sky, whose splits were all false on seeds 0-1)
+    min_semi_major_px: float = 4.0  # px, 0-: a passing part's semi-major axis at least this (on seeds 0-1 the
+                                    # false parts had 2.7-3.5 px, the markers 4.9 px and up)
+    min_score: float = 0.5          # 0-1: a passing part's MarkerDetection.score at least this (its shape and
+                                    # contrast; false parts 0.21-0.49 but for two, markers 0.55-0.87 but for two)
+
+
+@dataclass(frozen=True)
 class SurroundParams:
     """A predicted marker the colour masks missed, looked for by its colour relative to its surround.
 
@@ -307,6 +332,7 @@ class DetectorParams:
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
     surround: SurroundParams = field(default_factory=SurroundParams)
     centre_bias: CentreBiasParams = field(default_factory=CentreBiasParams)
+    split: SplitParams = field(default_factory=SplitParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -1028,6 +1054,45 @@ class MarkerDetector:
                                          major_axis_angle_rad=shape_sigmas[2]))
             return True
 
+        spp = self.params.split
+
+        def test_or_split(cnt, *, mask, origin: tuple[int, int], color: str, reject) -> bool:
+            """``test``; where a large enough blob fails one of SplitParams.reasons, its pixels above the Otsu
+            level of its own chroma are tested instead (:class:`SplitParams`)."""
+            why: list[str] = []
+            if test(cnt, mask=mask, origin=origin, color=color, reject=lambda w: why.append(w)):
+                return True
+            if why:
+                reject(why[0])
+            if not (spp.enabled and why and why[0] in spp.reasons):
+                return False
+            bx, by, bw, bh = cv2.boundingRect(cnt)                  # region coordinates
+            blob = np.zeros((bh, bw), np.uint8)
+            cv2.drawContours(blob, [cnt], -1, 255, thickness=cv2.FILLED, offset=(-bx, -by))
+            mx, my = bx - origin[0], by - origin[1]
+            blob = cv2.bitwise_and(blob, mask[my:my + bh, mx:mx + bw])
+            inside = blob > 0
+            if np.count_nonzero(inside) < spp.min_area_px:
+                return False
+            c_blob = sat[by:by + bh, bx:bx + bw]
+            level, _ = cv2.threshold(c_blob[inside].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+            if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
+                return False
+            core = cv2.bitwise_and(_at_least(c_blob, int(level) + 1), blob)
+            before = len(found)
+            for part in cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(bx, by))[0]:
+                if len(part) >= 3:
+                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject("split_" + w))
+            parts = [d for d in found[before:] if d.radius_px >= spp.min_semi_major_px and d.score >= spp.min_score]
+            for _ in range(len(found) - before - len(parts)):
+                reject("split_weak_part")
+            del found[before:]
+            if parts:                            # one blob holds one marker: its best-scoring part
+                found.append(max(parts, key=lambda d: d.score))
+                for _ in parts[1:]:
+                    reject("split_extra_part")
+            return bool(parts)
+
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
             clipped = None
@@ -1075,7 +1140,7 @@ class MarkerDetector:
                         cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED,
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
-            self._test_contours(mask, origin=origin, test=test, color=color, reject=count)
+            self._test_contours(mask, origin=origin, test=test_or_split, color=color, reject=count)
         if self.params.surround.enabled and camera is not None and R_cam_to_runway is not None:
             for pred, half_px in region.predicted:
                 if pred.radius_px < self.params.surround.min_radius_px or any(
