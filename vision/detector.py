@@ -809,6 +809,18 @@ def _growth_range(*, ranges: dict[str, ColorRange], color: str, hp: HysteresisPa
                       sat_min=int(math.ceil(hp.chroma_frac * r.sat_min)), val_min=r.val_min)
 
 
+def _filled_blob(cnt, *, box: tuple[int, int, int, int], mask: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
+    """(bh, bw) uint8, 1 inside the contour ``cnt`` (region coordinates, bounding box ``box`` = (bx, by, bw, bh))
+    where ``mask`` (a crop of the region whose pixel (0, 0) is the region's ``origin``) is set, else 0: the
+    contour filled, without the holes that belong to other blobs."""
+    bx, by, bw, bh = box
+    blob = np.zeros((bh, bw), np.uint8)
+    cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
+    mx, my = bx - origin[0], by - origin[1]
+    blob &= mask[my:my + bh, mx:mx + bw] > 0
+    return blob
+
+
 def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The connected components (8-connected) of ``loose_mask`` (or ``mask``) that hold a ``seeds`` pixel
     (a flood fill from one pixel of each seed blob: the cost scales with the grown area, not the frame)."""
@@ -957,10 +969,7 @@ class MarkerDetector:
             bx, by, bw, bh = cv2.boundingRect(cnt)
             if bw * bh < bp.min_area_px:
                 return False
-            blob = np.zeros((bh, bw), np.uint8)
-            cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
-            mx, my = bx - origin[0], by - origin[1]
-            blob &= mask[my:my + bh, mx:mx + bw] > 0        # holes of other blobs stay out
+            blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
             mo = cv2.moments(blob, binaryImage=True)
             area = mo["m00"]
             if area < bp.min_area_px or area > max_area:
@@ -996,18 +1005,18 @@ class MarkerDetector:
                 # crosses the threshold: as narrow as the blur's plateau) and the blob with the whole box blur
                 # taken out (its full support); either one matching the expected disc passes.
                 da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
-                why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=da,
-                                             b=db, ang=dang, radius_px=region.radius_px(color), a_size=a)
+                shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
+                why = self._ellipse_mismatch(shape=shape, a=da, b=db, ang=dang, radius_px=region.radius_px(color),
+                                             a_size=a)
                 if why and (da, db, dang) != (a, b, ang):
-                    why = self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a,
-                                                 b=b, ang=ang, radius_px=region.radius_px(color), a_size=a) and why
+                    why = self._ellipse_mismatch(shape=shape, a=a, b=b, ang=ang, radius_px=region.radius_px(color),
+                                                 a_size=a) and why
                 if why:
                     reject(why)
                     return False
                 # in a noisy frame the wider pre-blur fills a hidden part back in: there the area is the blob's
                 # before the blur (scaled by its deblurred moment axes); a quiet frame's own blob is the measure
-                shape_sigmas = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
-                                                  area_px2=area if quiet else area * (da * db) / (a * b),
+                shape_sigmas = self._shape_sigmas(shape=shape, area_px2=area if quiet else area * (da * db) / (a * b),
                                                   angle_rad=ang, radius_px=region.radius_px(color))
             # chroma contrast against a ring around the blob
             r = bp.ring_px
@@ -1067,10 +1076,7 @@ class MarkerDetector:
             if not (spp.enabled and why and why[0] in spp.reasons):
                 return False
             bx, by, bw, bh = cv2.boundingRect(cnt)                  # region coordinates
-            blob = np.zeros((bh, bw), np.uint8)
-            cv2.drawContours(blob, [cnt], -1, 255, thickness=cv2.FILLED, offset=(-bx, -by))
-            mx, my = bx - origin[0], by - origin[1]
-            blob = cv2.bitwise_and(blob, mask[my:my + bh, mx:mx + bw])
+            blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
             inside = blob > 0
             if np.count_nonzero(inside) < spp.min_area_px:
                 return False
@@ -1206,8 +1212,8 @@ class MarkerDetector:
             if a < sp.min_major_frac * pred.radius_px or bb < sp.min_minor_frac * shape[0] * pred.radius_px:
                 continue
             u, v = ex + bx + 0.5 + X0 + origin[0], ey + by + 0.5 + Y0 + origin[1]
-            if self._ellipse_mismatch(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v, a=a, b=bb, ang=ang,
-                                      radius_px=pred.radius_px, a_size=a):
+            at = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
+            if self._ellipse_mismatch(shape=at, a=a, b=bb, ang=ang, radius_px=pred.radius_px, a_size=a):
                 continue
             mass = float(cv2.sumElems(chroma[by:by + bh, bx:bx + bw] * blob)[0])
             if mass > best_mass:
@@ -1217,8 +1223,8 @@ class MarkerDetector:
         if best is None:
             return None
         u, v, a, ang, area = best
-        sm, sn, angle = self._shape_sigmas(camera=camera, R_cam_to_runway=R_cam_to_runway, u=u, v=v,
-                                           area_px2=area, angle_rad=ang, radius_px=pred.radius_px)
+        at = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
+        sm, sn, angle = self._shape_sigmas(shape=at, area_px2=area, angle_rad=ang, radius_px=pred.radius_px)
         return MarkerDetection(color=pred.color, u_px=u, v_px=v, radius_px=float(a), score=sp.score, t_s=t_s,
                                shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle)
 
@@ -1229,15 +1235,15 @@ class MarkerDetector:
             if len(cnt) >= 3:                    # 1-2 pixel specks: below any marker size (most contours)
                 test(cnt, mask=mask, origin=origin, color=color, reject=reject)
 
-    def _shape_sigmas(self, *, camera, R_cam_to_runway, u: float, v: float, area_px2: float, angle_rad: float,
+    def _shape_sigmas(self, *, shape, area_px2: float, angle_rad: float,
                       radius_px: float | None) -> tuple[float, float, float]:
         """(sigma along the major axis, sigma along the minor axis, major-axis angle) of a tracked blob's centre
-        from its area's shortfall against the expected ground disc (:class:`CentreBiasParams`); nans when off,
-        without a predicted size or where the pixel sees no ground."""
+        from its area's shortfall against the expected ground disc (``shape``: :func:`expected_ellipse_shape` at
+        the blob's centre; :class:`CentreBiasParams`); nans when off, without a predicted size or where the pixel
+        sees no ground."""
         cp = self.params.centre_bias
         if not cp.enabled or radius_px is None:
             return math.nan, math.nan, math.nan
-        shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
         if shape is None:
             return math.nan, math.nan, math.nan
         b_exp = max(shape[0] * radius_px, cp.min_minor_px)
@@ -1245,13 +1251,13 @@ class MarkerDetector:
         k = cp.sigma_per_shortfall
         return k * f * radius_px, k * f * b_exp, float(angle_rad)
 
-    def _ellipse_mismatch(self, *, camera, R_cam_to_runway, u: float, v: float, a: float, b: float, ang: float,
-                          radius_px: float | None, a_size: float) -> str:
+    def _ellipse_mismatch(self, *, shape, a: float, b: float, ang: float, radius_px: float | None,
+                          a_size: float) -> str:
         """'' if the blob has the shape (``a``, ``b``, ``ang``: before the feature blur) and size (``a_size``: the
-        blob's own semi-major, as the size tolerances were set) of a ground disc at (u, v), else the failed
+        blob's own semi-major, as the size tolerances were set) of a ground disc whose expected image ``shape``
+        (:func:`expected_ellipse_shape` at the blob's centre; None above the horizon) is given, else the failed
         test's name."""
         ep = self.params.ellipse
-        shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
         if shape is None:
             return "above_horizon"
         ratio, ang_exp, _ = shape

@@ -259,10 +259,9 @@ class BlurPlan:
 class FramePlan:
     """A frame's imaging conditions as passes over its pixels (:meth:`ImagingPipeline.prepare`): each step is
     (kind, *arguments), kind one of "lut" (8-bit table), "blur_levels" / "blur_linear" (motion blur of the
-    encoded / linear frame, a :data:`BlurPlan`), "to_linear", "concrete" / "encode" (an affine run's
+    encoded / linear frame, a :class:`BlurPlan`), "to_linear", "concrete" / "encode" (an affine run's
     :class:`_RunParts`, applied in linear light / in the encode) and "noise" (the frame's 16-bit words)."""
 
-    shape: tuple[int, int, int]
     steps: tuple[tuple, ...]
 
 
@@ -384,7 +383,7 @@ class ImagingPipeline:
                 self._add_overlay(run, self.flare_overlay(R_cam_to_runway=R_cam_to_runway))
         if domain != "encoded":
             steps.append(("encode", self._run_parts(run, slot=len(steps))))
-        return FramePlan(shape=self.shape, steps=tuple(steps))
+        return FramePlan(steps=tuple(steps))
 
     def execute(self, image_rgb: np.ndarray, plan: FramePlan) -> np.ndarray:
         """The image (uint8 RGB, the camera's shape) under a :meth:`prepare`-d plan: the passes over the pixels."""
