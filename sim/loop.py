@@ -496,6 +496,8 @@ def run_scenario(scenario: Scenario, *, out_dir: Path, video: bool = False,
     """Run one scenario headless, writing DIR/outcome.json, DIR/steps/ (Parquet parts), DIR/telemetry.tlog
     and, with ``video``, DIR/camera.mp4."""
     out_dir = prepare_out_dir(out_dir)
-    sim = Simulation(scenario, out_dir=out_dir, telemetry=telemetry, video=video)
+    # The handlers go in before the Simulation is built: a signal that arrives while JSBSim trims or the
+    # renderer starts (the step log already exists then) ends the run as ``aborted`` at its first tick.
     with stop_on_signals(StopFlag()) as stop:
+        sim = Simulation(scenario, out_dir=out_dir, telemetry=telemetry, video=video)
         return sim.run(stop=stop)
