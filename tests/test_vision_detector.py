@@ -424,3 +424,43 @@ def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
             assert without.detect(img) == []                 # the merged blob fails: the marker is missed
             ghost = _marker_on_ghost(marker=False, seed=seed, marker_centre=centre)
             assert with_split.detect(ghost) == [] and without.detect(ghost) == []
+
+
+def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN) with either a soft additive red lens ghost (the generator's logistic
+    disc profile, edge 0.12 of its radius, adding (80, 14, 9) DN at its centre) or a red paint disc (4x4
+    supersampled coverage) of the same size at the same place."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    if paint:
+        sub = (np.arange(4) + 0.5) / 4 - 0.5
+        cov = sum((np.hypot(xx + dx - centre[0], yy + dy - centre[1]) <= radius_px).astype(np.float32)
+                  for dx in sub for dy in sub) / 16.0
+        img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+    else:
+        d = np.hypot(xx - centre[0], yy - centre[1])
+        profile = 1.0 / (1.0 + np.exp(np.minimum((d - radius_px) / (0.12 * radius_px), 50.0)))
+        img += profile[..., None] * np.array([80.0, 14.0, 9.0], np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
+    """A red lens ghost adds a little green and blue to the floor under it, red paint absorbs them: with
+    BlobParams.max_min_lift_dn the ghost (which passes every shape and contrast test) is no marker, the paint
+    disc in its place still is."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    with_lift = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, max_min_lift_dn=math.inf)))
+    for seed in range(3):
+        ghost = _red_ghost_or_paint(seed=seed, paint=False)
+        # measured: without the test one red detection of semi-major 27.1 px; with it, rejected as "lift"
+        assert [d.color for d in without.detect(ghost)] == ["red"]
+        dets, rejected = with_lift.detect_with_rejections(ghost)
+        assert dets == [] and rejected.get("lift") == 1, (dets, rejected)
+        paint = with_lift.detect(_red_ghost_or_paint(seed=seed, paint=True))
+        assert [d.color for d in paint] == ["red"]
+        assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.2

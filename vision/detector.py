@@ -175,6 +175,17 @@ class BlobParams:
                                     # 500 m 9.8 -> 5.3 m
     border_margin_px: int = 1       # blobs within this of the image border are cut: their centre is biased,
                                     # so they are rejected (counted in MarkerDetector.last_rejected_border)
+    lift_test_colors: tuple[str, ...] = ("red",)  # blobs of these colours ...
+    max_min_lift_dn: float = 4.0    # ... whose mean min(R, G, B) stands more than this (0-255; range 0-50; inf:
+                                    # off) above their ring's are light, not paint: red paint absorbs green and blue
+                                    # below any road surface's level, where a red or pink lens-flare ghost adds
+                                    # some of both to the surface under it.  bench_detector paper sets, seeds
+                                    # 0/1/2: the red ghosts taken for markers lifted it 4.1-16.2 (11 of 42 false
+                                    # positives), no red marker found lifted it more than 3.6; on the approach sets
+                                    # one red marker of 678 found did (6.2 over dark asphalt in dim light).  Not
+                                    # for every colour: yellow paint is brighter than dark asphalt in every
+                                    # channel (lifts of 5-23 there); grown blobs pass HysteresisParams'
+                                    # darkening test instead
 
 
 @dataclass(frozen=True)
@@ -1048,10 +1059,14 @@ class MarkerDetector:
                 if contrast < bp.contrast_noise_k * local_noise:      # nan (no surround) passes
                     reject("local_noise")
                     return False
-            if grown:
+            if grown or color in bp.lift_test_colors:
                 mc = min_channel(img[RY0:RY1, RX0:RX1])
-                if cv2.mean(mc, mask=ring)[0] - cv2.mean(mc, mask=inner)[0] < hp.min_darkening_dn:
+                darkening = cv2.mean(mc, mask=ring)[0] - cv2.mean(mc, mask=inner)[0]
+                if grown and darkening < hp.min_darkening_dn:
                     reject("darkening")
+                    return False
+                if -darkening > bp.max_min_lift_dn:
+                    reject("lift")
                     return False
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
