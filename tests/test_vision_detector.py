@@ -464,3 +464,38 @@ def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
         paint = with_lift.detect(_red_ghost_or_paint(seed=seed, paint=True))
         assert [d.color for d in paint] == ["red"]
         assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.2
+
+
+def _yellow_marker_with_blue_speck(*, seed: int, speck_centre: tuple[float, float]) -> np.ndarray:
+    """A dark floor (62 DN) with a yellow paint disc of 16 px at (320, 240) and a small bluish speck (an ellipse
+    of 4 x 2.5 px, both 4x4 supersampled) centred at ``speck_centre``."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    img = np.full((480, 640, 3), 62.0, np.float32) + rng.normal(0.0, 1.5, (480, 640, 1)).astype(np.float32)
+    sub = (np.arange(4) + 0.5) / 4 - 0.5
+    for inside, rgb in ((lambda x, y: np.hypot(x - 320.0, y - 240.0) <= 16.0, (150.0, 140.0, 25.0)),
+                        (lambda x, y: ((x - speck_centre[0]) / 4.0) ** 2 + ((y - speck_centre[1]) / 2.5) ** 2 <= 1.0,
+                         (55.0, 62.0, 105.0))):
+        cov = sum(inside(xx + dx, yy + dy).astype(np.float32) for dx in sub for dy in sub) / 16.0
+        img = img * (1.0 - cov[..., None]) + np.array(rgb, np.float32) * cov[..., None]
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
+    """A blue speck 3.5 px outside a yellow marker's rim (a chroma fringe, FringeParams) is dropped; the same
+    speck 30 px away is still reported, and without the fringe test the rim speck is too."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    with_fringe = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), fringe=dataclasses.replace(DetectorParams().fringe, enabled=False)))
+    for seed in range(2):
+        rim = _yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 262.0))
+        dets, rejected = with_fringe.detect_with_rejections(rim)
+        # measured: the yellow marker at (320.0, 240.0), semi-major 17.0 px; the speck's 4.4 px blob a fringe
+        assert [d.color for d in dets] == ["yellow"] and rejected.get("fringe") == 1, (dets, rejected)
+        assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.2
+        assert sorted(d.color for d in without.detect(rim)) == ["blue", "yellow"]
+        apart = with_fringe.detect(_yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 290.0)))
+        assert sorted(d.color for d in apart) == ["blue", "yellow"]

@@ -260,6 +260,20 @@ class SplitParams:
 
 
 @dataclass(frozen=True)
+class FringeParams:
+    """A small blob touching a much larger detected blob of another colour is a colour fringe of that blob, not
+    a marker: JPEG's subsampled chroma and a lens's lateral chromatic aberration overshoot at a saturated edge
+    into the complementary hue (blue specks on the rim of a yellow marker in dark frames), and the runway's
+    markers never touch one another.  Tested after all colours of a region, on the blobs' own pixels."""
+
+    enabled: bool = True
+    max_semi_major_px: float = 6.0  # px, 0-: only detections this small can be fringes
+    min_area_ratio: float = 4.0     # 1-: ... of a detection of another colour with at least this many times their
+                                    # blob's pixels ...
+    gap_px: int = 4                 # px, 0-8: ... whose blob lies within this many pixels of theirs (8-connected)
+
+
+@dataclass(frozen=True)
 class SurroundParams:
     """A predicted marker the colour masks missed, looked for by its colour relative to its surround.
 
@@ -344,6 +358,7 @@ class DetectorParams:
     surround: SurroundParams = field(default_factory=SurroundParams)
     centre_bias: CentreBiasParams = field(default_factory=CentreBiasParams)
     split: SplitParams = field(default_factory=SplitParams)
+    fringe: FringeParams = field(default_factory=FringeParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -965,6 +980,7 @@ class MarkerDetector:
         max_area = bp.max_area_frac * full_w * full_h
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
+        blobs: dict[int, tuple[int, int, np.ndarray]] = {}   # id(detection): its blob (x, y, pixels), region coords
 
         def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -1076,6 +1092,7 @@ class MarkerDetector:
             found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s,
                                          shape_sigma_major_px=shape_sigmas[0], shape_sigma_minor_px=shape_sigmas[1],
                                          major_axis_angle_rad=shape_sigmas[2]))
+            blobs[id(found[-1])] = (bx, by, blob)
             return True
 
         spp = self.params.split
@@ -1162,6 +1179,11 @@ class MarkerDetector:
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             self._test_contours(mask, origin=origin, test=test_or_split, color=color, reject=count)
+        if self.params.fringe.enabled and len(found) > 1:
+            fringes = _fringes(found, blobs=blobs, params=self.params.fringe)
+            for _ in fringes:
+                count("fringe")
+            found = [d for d in found if id(d) not in fringes]
         if self.params.surround.enabled and camera is not None and R_cam_to_runway is not None:
             for pred, half_px in region.predicted:
                 if pred.radius_px < self.params.surround.min_radius_px or any(
@@ -1286,6 +1308,34 @@ class MarkerDetector:
         if radius_px is not None and not (ep.major_lo * radius_px <= a_size <= ep.major_hi * radius_px + 1.0):
             return "ellipse_size"
         return ""
+
+
+def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]],
+             params: FringeParams) -> set[int]:
+    """ids of the detections in ``found`` that are colour fringes of another (:class:`FringeParams`); ``blobs``
+    maps each detection's id to its blob (x, y, (h, w) pixels) in one coordinate frame."""
+    g = params.gap_px
+    kernel = np.ones((2 * g + 1, 2 * g + 1), np.uint8)
+    out: set[int] = set()
+    for d in found:
+        if d.radius_px > params.max_semi_major_px:
+            continue
+        x, y, blob = blobs[id(d)]
+        n = int(np.count_nonzero(blob))
+        near = cv2.dilate(np.pad(blob, g), kernel) if g else blob     # its pixels and those within g, at (x-g, y-g)
+        for o in found:
+            if o.color == d.color:
+                continue
+            ox, oy, oblob = blobs[id(o)]
+            if np.count_nonzero(oblob) < params.min_area_ratio * n:
+                continue
+            X0, Y0 = max(x - g, ox), max(y - g, oy)
+            X1, Y1 = min(x - g + near.shape[1], ox + oblob.shape[1]), min(y - g + near.shape[0], oy + oblob.shape[0])
+            if X1 > X0 and Y1 > Y0 and np.any(near[Y0 - y + g:Y1 - y + g, X0 - x + g:X1 - x + g]
+                                               & oblob[Y0 - oy:Y1 - oy, X0 - ox:X1 - ox]):
+                out.add(id(d))
+                break
+    return out
 
 
 def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
