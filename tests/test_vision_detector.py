@@ -499,3 +499,39 @@ def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
         assert sorted(d.color for d in without.detect(rim)) == ["blue", "yellow"]
         apart = with_fringe.detect(_yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 290.0)))
         assert sorted(d.color for d in apart) == ["blue", "yellow"]
+
+
+def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
+    """A gray floor with a red paint disc of 14 px at (320, 240) whose right part (x >= 322) a desaturated
+    reddish box (150, 95, 100 DN, 38 x 38 px) hides; the box's chroma passes red's floor too."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    sub = (np.arange(4) + 0.5) / 4 - 0.5
+    cov = sum((np.hypot(xx + dx - 320.0, yy + dy - 240.0) <= 14.0).astype(np.float32)
+              for dx in sub for dy in sub) / 16.0
+    img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+    img[225:263, 322:360] = np.array([150.0, 95.0, 100.0], np.float32) + rng.normal(0.0, 2.0, (38, 38, 1))
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
+    """The red marker and the reddish box in front of it form one blob that passes every test, centred on the
+    box; split at its own Otsu level (SplitParams.merged_*, off by default, here at the measured 40 levels),
+    the detection is the marker's visible part."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    assert DetectorParams().split.merged_min_separation_dn == math.inf       # off by default (vision/README.md)
+    with_unmerge = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), split=dataclasses.replace(DetectorParams().split, merged_min_separation_dn=40.0)))
+    without = MarkerDetector()
+    for seed in range(2):
+        img = _red_marker_behind_a_reddish_box(seed=seed)
+        # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px
+        merged = without.detect(img)
+        assert [d.color for d in merged] == ["red"] and merged[0].u_px > 330.0, merged
+        dets = with_unmerge.detect(img)
+        assert [d.color for d in dets] == ["red"], dets
+        assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
+        assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)

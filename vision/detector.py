@@ -257,6 +257,13 @@ class SplitParams:
                                     # false parts had 2.7-3.5 px, the markers 4.9 px and up)
     min_score: float = 0.5          # 0-1: a passing part's MarkerDetection.score at least this (its shape and
                                     # contrast; false parts 0.21-0.49 but for two, markers 0.55-0.87 but for two)
+    merged_min_separation_dn: float = math.inf  # chroma levels (0-255; inf, the default: off; measured at 40): a
+                                    # blob that passed is split too where the means of its two Otsu classes lie this
+                                    # far apart ... (off until the calibration is stable with it: vision/README.md,
+                                    # Detector item 12)
+    merged_min_offset: float = 0.5  # ... and the upper class's centroid lies this many of the blob's semi-majors
+                                    # from its centre: a marker merged with a weaker patch of its hue (seed 0 paper
+                                    # set: merged blobs 41-79 levels and 0.59-0.80; markers: 1 of 1140 both)
 
 
 @dataclass(frozen=True)
@@ -1102,6 +1109,7 @@ class MarkerDetector:
             level of its own chroma are tested instead (:class:`SplitParams`)."""
             why: list[str] = []
             if test(cnt, mask=mask, origin=origin, color=color, reject=lambda w: why.append(w)):
+                unmerge(color, reject)
                 return True
             if why:
                 reject(why[0])
@@ -1116,20 +1124,52 @@ class MarkerDetector:
             level, _ = cv2.threshold(c_blob[inside].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
             if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
                 return False
-            core = cv2.bitwise_and(_at_least(c_blob, int(level) + 1), blob)
+            part = best_part(blob, box=(bx, by), level=int(level), color=color, prefix="split_", reject=reject)
+            if part is not None:
+                found.append(part)
+            return part is not None
+
+        def best_part(blob: np.ndarray, *, box: tuple[int, int], level: int, color: str, prefix: str,
+                      reject) -> MarkerDetection | None:
+            """The best-scoring passing part of ``blob`` (at ``box`` = (x, y), region coordinates) above chroma
+            ``level`` that is large and strong enough (SplitParams), or None; ``found`` is left as it was."""
+            bx, by = box
+            c_blob = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]]
+            core = cv2.bitwise_and(_at_least(c_blob, level + 1), blob)
             before = len(found)
             for part in cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(bx, by))[0]:
                 if len(part) >= 3:
-                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject("split_" + w))
+                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject(prefix + w))
             parts = [d for d in found[before:] if d.radius_px >= spp.min_semi_major_px and d.score >= spp.min_score]
             for _ in range(len(found) - before - len(parts)):
-                reject("split_weak_part")
+                reject(prefix + "weak_part")
             del found[before:]
-            if parts:                            # one blob holds one marker: its best-scoring part
-                found.append(max(parts, key=lambda d: d.score))
-                for _ in parts[1:]:
-                    reject("split_extra_part")
-            return bool(parts)
+            for _ in parts[1:]:                  # one blob holds one marker: its best-scoring part
+                reject(prefix + "extra_part")
+            return max(parts, key=lambda d: d.score) if parts else None
+
+        def unmerge(color: str, reject) -> None:
+            """Where the detection just found is a marker merged with a weaker patch of its hue that still passed
+            (an occluder or ghost of the marker's hue), replace it by its core (SplitParams.merged_*)."""
+            if not (spp.enabled and spp.merged_min_separation_dn < math.inf):
+                return
+            d = found[-1]
+            bx, by, blob = blobs[id(d)]
+            inside = blob > 0
+            values = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]][inside]
+            if values.size < spp.min_area_px:
+                return
+            level, _ = cv2.threshold(values.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+            high = values > level
+            if high.all() or not high.any() or values[high].mean() - values[~high].mean() < spp.merged_min_separation_dn:
+                return
+            ys, xs = np.nonzero(inside)
+            off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
+            if off < spp.merged_min_offset * d.radius_px:
+                return
+            part = best_part(blob, box=(bx, by), level=int(level), color=color, prefix="merged_", reject=reject)
+            if part is not None:
+                found[-1] = part
 
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
@@ -1175,6 +1215,7 @@ class MarkerDetector:
                 for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
                     if test(cnt, mask=grown, origin=origin, color=color,
                             reject=lambda why: count("grown_" + why), grown=True):
+                        unmerge(color, count)
                         cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED,
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
