@@ -1161,7 +1161,9 @@ class MarkerDetector:
                 return
             level, _ = cv2.threshold(values.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
             high = values > level
-            if high.all() or not high.any() or values[high].mean() - values[~high].mean() < spp.merged_min_separation_dn:
+            if high.all() or not high.any():
+                return
+            if values[high].mean() - values[~high].mean() < spp.merged_min_separation_dn:
                 return
             ys, xs = np.nonzero(inside)
             off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
