@@ -261,9 +261,10 @@ class SplitParams:
                                     # blob that passed is split too where the means of its two Otsu classes lie this
                                     # far apart ... (off until the calibration is stable with it: vision/README.md,
                                     # Detector item 12)
-    merged_min_offset: float = 0.5  # ... and the upper class's centroid lies this many of the blob's semi-majors
-                                    # from its centre: a marker merged with a weaker patch of its hue (seed 0 paper
-                                    # set: merged blobs 41-79 levels and 0.59-0.80; markers: 1 of 1140 both)
+    merged_min_offset_major_frac: float = 0.5  # ... and the upper class's centroid lies this many of the blob's
+                                    # semi-majors from its centre: a marker merged with a weaker patch of its
+                                    # hue (seed 0 paper set: merged blobs 41-79 levels and 0.59-0.80; markers:
+                                    # 1 of 1140 both)
 
 
 @dataclass(frozen=True)
@@ -988,6 +989,7 @@ class MarkerDetector:
         m = bp.border_margin_px
         found: list[MarkerDetection] = []
         blobs: dict[int, tuple[int, int, np.ndarray]] = {}   # id(detection): its blob (x, y, pixels), region coords
+        last_blob: tuple[int, int, np.ndarray] | None = None  # the blob the latest ``test`` call filled
 
         def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -1004,6 +1006,8 @@ class MarkerDetector:
             if bw * bh < bp.min_area_px:
                 return False
             blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
+            nonlocal last_blob
+            last_blob = (bx, by, blob)
             mo = cv2.moments(blob, binaryImage=True)
             area = mo["m00"]
             if area < bp.min_area_px or area > max_area:
@@ -1099,7 +1103,7 @@ class MarkerDetector:
             found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s,
                                          shape_sigma_major_px=shape_sigmas[0], shape_sigma_minor_px=shape_sigmas[1],
                                          major_axis_angle_rad=shape_sigmas[2]))
-            blobs[id(found[-1])] = (bx, by, blob)
+            blobs[id(found[-1])] = last_blob
             return True
 
         spp = self.params.split
@@ -1115,8 +1119,8 @@ class MarkerDetector:
                 reject(why[0])
             if not (spp.enabled and why and why[0] in spp.reasons):
                 return False
-            bx, by, bw, bh = cv2.boundingRect(cnt)                  # region coordinates
-            blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
+            bx, by, blob = last_blob                                # every reason to split comes after the fill
+            bh, bw = blob.shape
             inside = blob > 0
             if np.count_nonzero(inside) < spp.min_area_px:
                 return False
@@ -1167,7 +1171,7 @@ class MarkerDetector:
                 return
             ys, xs = np.nonzero(inside)
             off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
-            if off < spp.merged_min_offset * d.radius_px:
+            if off < spp.merged_min_offset_major_frac * d.radius_px:
                 return
             part = best_part(blob, box=(bx, by), level=int(level), color=color, prefix="merged_", reject=reject)
             if part is not None:
