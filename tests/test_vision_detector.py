@@ -535,3 +535,44 @@ def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
         assert [d.color for d in dets] == ["red"], dets
         assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
         assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)
+
+
+def _washed_out_disc(*, seed: int, paint: bool) -> np.ndarray:
+    """A warm-tinted floor under a veil (180, 175, 163 DN, noise 1.5 DN) with a disc of 22 px at (320, 240): pale
+    blue paint (150, 165, 195 DN, 4x4 supersampled coverage), or the same disc of additive bluish light (0, 25,
+    65 DN: a lens ghost), whose chroma against the floor is about the paint's."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    floor = np.array([180.0, 175.0, 163.0], np.float32)
+    img = floor + rng.normal(0.0, 1.5, (480, 640, 1)).astype(np.float32)
+    sub = (np.arange(4) + 0.5) / 4 - 0.5
+    cov = sum((np.hypot(xx + dx - 320.0, yy + dy - 240.0) <= 22.0).astype(np.float32)
+              for dx in sub for dy in sub)[..., None] / 16.0
+    if paint:
+        img = img * (1.0 - cov) + (np.array([150.0, 165.0, 195.0], np.float32) + (img - floor)) * cov
+    else:
+        img = img + np.array([0.0, 25.0, 65.0], np.float32) * cov
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not():
+    """A pale blue paint disc whose ring contrast (about 17) lies under BlobParams.min_sat_contrast (20) is found
+    through the low-contrast band (LowContrastParams: large, elliptical, absorbing), and not without it; a disc
+    of additive light of the same size and chroma is found by neither (it lifts the min channel)."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, LowContrastParams, MarkerDetector
+    with_band = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
+        DetectorParams().blob, low_contrast=LowContrastParams(min_sat_contrast=math.inf))))
+    for seed in range(3):
+        paint = _washed_out_disc(seed=seed, paint=True)
+        dets = with_band.detect(paint)
+        # measured: one blue detection at (320.00, 240.00), semi-major 21.6 px
+        assert [d.color for d in dets] == ["blue"], dets
+        assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.2
+        assert abs(dets[0].radius_px - 22.0) < 1.0
+        dets, rejected = without.detect_with_rejections(paint)
+        assert dets == [] and rejected.get("grown_contrast") == 1, (dets, rejected)
+        light = _washed_out_disc(seed=seed, paint=False)
+        assert with_band.detect(light) == [] and without.detect(light) == []
