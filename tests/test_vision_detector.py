@@ -384,6 +384,19 @@ def test_coverage_weighted_centre_against_the_exact_centre():
         assert np.linalg.norm(rms["weighted"]) < 0.6 * np.linalg.norm(rms["binary"]), (a_px, b_px, rms)
 
 
+def _coverage(inside) -> np.ndarray:
+    """(480, 640) float32: the share of each pixel (centres at +0.5) where ``inside(x, y)`` holds, 4x4
+    supersampled."""
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    sub = (np.arange(4) + 0.5) / 4 - 0.5
+    return sum(inside(xx + dx, yy + dy).astype(np.float32) for dx in sub for dy in sub) / 16.0
+
+
+def _disc_coverage(centre: tuple[float, float], radius_px: float) -> np.ndarray:
+    """:func:`_coverage` of the disc of ``radius_px`` around ``centre`` (pixels)."""
+    return _coverage(lambda x, y: np.hypot(x - centre[0], y - centre[1]) <= radius_px)
+
+
 def _marker_on_ghost(*, marker: bool, seed: int, ghost_rgb=(45.0, 8.0, 5.0), ghost_centre=(300.0, 240.0),
                      ghost_radius_px=70.0, marker_centre=(345.0, 262.0), marker_radius_px=14.0) -> np.ndarray:
     """A gray floor with a soft additive red lens ghost (the renderer's disc profile) and, if ``marker``, a red
@@ -393,9 +406,7 @@ def _marker_on_ghost(*, marker: bool, seed: int, ghost_rgb=(45.0, 8.0, 5.0), gho
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32) + 0.5
     img = np.full((h, w, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (h, w, 1)).astype(np.float32)
     if marker:
-        sub = (np.arange(4) + 0.5) / 4 - 0.5
-        cov = sum((np.hypot(xx + dx - marker_centre[0], yy + dy - marker_centre[1]) <= marker_radius_px)
-                  .astype(np.float32) for dx in sub for dy in sub) / 16.0
+        cov = _disc_coverage(marker_centre, marker_radius_px)
         img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
     r = np.hypot(xx - ghost_centre[0], yy - ghost_centre[1]) / ghost_radius_px
     profile = np.clip((1.0 - r) / 0.25, 0.0, 1.0) * (0.6 + 0.4 * np.clip(r, 0.0, 1.0))
@@ -434,9 +445,7 @@ def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius
     yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
     if paint:
-        sub = (np.arange(4) + 0.5) / 4 - 0.5
-        cov = sum((np.hypot(xx + dx - centre[0], yy + dy - centre[1]) <= radius_px).astype(np.float32)
-                  for dx in sub for dy in sub) / 16.0
+        cov = _disc_coverage(centre, radius_px)
         img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
     else:
         d = np.hypot(xx - centre[0], yy - centre[1])
@@ -470,13 +479,10 @@ def _yellow_marker_with_blue_speck(*, seed: int, speck_centre: tuple[float, floa
     """A dark floor (62 DN) with a yellow paint disc of 16 px at (320, 240) and a small bluish speck (an ellipse
     of 4 x 2.5 px, both 4x4 supersampled) centred at ``speck_centre``."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     img = np.full((480, 640, 3), 62.0, np.float32) + rng.normal(0.0, 1.5, (480, 640, 1)).astype(np.float32)
-    sub = (np.arange(4) + 0.5) / 4 - 0.5
-    for inside, rgb in ((lambda x, y: np.hypot(x - 320.0, y - 240.0) <= 16.0, (150.0, 140.0, 25.0)),
-                        (lambda x, y: ((x - speck_centre[0]) / 4.0) ** 2 + ((y - speck_centre[1]) / 2.5) ** 2 <= 1.0,
-                         (55.0, 62.0, 105.0))):
-        cov = sum(inside(xx + dx, yy + dy).astype(np.float32) for dx in sub for dy in sub) / 16.0
+    for cov, rgb in ((_disc_coverage((320.0, 240.0), 16.0), (150.0, 140.0, 25.0)),
+                     (_coverage(lambda x, y: ((x - speck_centre[0]) / 4.0) ** 2 + ((y - speck_centre[1]) / 2.5) ** 2
+                                <= 1.0), (55.0, 62.0, 105.0))):
         img = img * (1.0 - cov[..., None]) + np.array(rgb, np.float32) * cov[..., None]
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
@@ -505,11 +511,8 @@ def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
     """A gray floor with a red paint disc of 14 px at (320, 240) whose right part (x >= 322) a desaturated
     reddish box (150, 95, 100 DN, 38 x 38 px) hides; the box's chroma passes red's floor too."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
-    sub = (np.arange(4) + 0.5) / 4 - 0.5
-    cov = sum((np.hypot(xx + dx - 320.0, yy + dy - 240.0) <= 14.0).astype(np.float32)
-              for dx in sub for dy in sub) / 16.0
+    cov = _disc_coverage((320.0, 240.0), 14.0)
     img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
     img[225:263, 322:360] = np.array([150.0, 95.0, 100.0], np.float32) + rng.normal(0.0, 2.0, (38, 38, 1))
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
@@ -542,12 +545,9 @@ def _washed_out_disc(*, seed: int, paint: bool) -> np.ndarray:
     blue paint (150, 165, 195 DN, 4x4 supersampled coverage), or the same disc of additive bluish light (0, 25,
     65 DN: a lens ghost), whose chroma against the floor is about the paint's."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     floor = np.array([180.0, 175.0, 163.0], np.float32)
     img = floor + rng.normal(0.0, 1.5, (480, 640, 1)).astype(np.float32)
-    sub = (np.arange(4) + 0.5) / 4 - 0.5
-    cov = sum((np.hypot(xx + dx - 320.0, yy + dy - 240.0) <= 22.0).astype(np.float32)
-              for dx in sub for dy in sub)[..., None] / 16.0
+    cov = _disc_coverage((320.0, 240.0), 22.0)[..., None]
     if paint:
         img = img * (1.0 - cov) + (np.array([150.0, 165.0, 195.0], np.float32) + (img - floor)) * cov
     else:

@@ -894,14 +894,14 @@ def _filled_blob(cnt, *, box: tuple[int, int, int, int], mask: np.ndarray, origi
     return blob
 
 
-def _class_separation_dn(values: np.ndarray) -> float:
-    """The distance between the means of the two classes Otsu's threshold splits ``values`` (uint8) into; 0 where
-    one class is empty."""
+def _otsu_classes(values: np.ndarray) -> tuple[int, np.ndarray, float] | None:
+    """Otsu's split of ``values`` (uint8, 1-D): its level, the mask of the upper class and the distance between
+    the two classes' means (levels); None where one class is empty."""
     level, _ = cv2.threshold(values.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     high = values > level
     if high.all() or not high.any():
-        return 0.0
-    return float(values[high].mean() - values[~high].mean())
+        return None
+    return int(level), high, float(values[high].mean() - values[~high].mean())
 
 
 def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -1136,8 +1136,9 @@ class MarkerDetector:
                 mc = min_channel(img[RY0:RY1, RX0:RX1])
                 # medians: a ring that takes in white paint or a shadow's edge moves its mean, not its median
                 absorbed = float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
-                if absorbed < lc.min_darkening_dn or _class_separation_dn(
-                        sat[by:by + bh, bx:bx + bw][blob > 0]) > lc.max_class_separation_dn:
+                classes = _otsu_classes(sat[by:by + bh, bx:bx + bw][blob > 0])
+                if absorbed < lc.min_darkening_dn or (classes is not None
+                                                      and classes[2] > lc.max_class_separation_dn):
                     reject("contrast")
                     return False
             M = bp.local_noise_margin_px
@@ -1228,17 +1229,15 @@ class MarkerDetector:
             values = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]][inside]
             if values.size < spp.min_area_px:
                 return
-            level, _ = cv2.threshold(values.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-            high = values > level
-            if high.all() or not high.any():
+            classes = _otsu_classes(values)
+            if classes is None or classes[2] < spp.merged_min_separation_dn:
                 return
-            if values[high].mean() - values[~high].mean() < spp.merged_min_separation_dn:
-                return
+            level, high, _ = classes
             ys, xs = np.nonzero(inside)
             off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
             if off < spp.merged_min_offset_major_frac * d.radius_px:
                 return
-            part = best_part(blob, box=(bx, by), level=int(level), color=color, prefix="merged_", reject=reject)
+            part = best_part(blob, box=(bx, by), level=level, color=color, prefix="merged_", reject=reject)
             if part is not None:
                 found[-1] = part
 
