@@ -24,6 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sim.heap import policy_line, retain_freed_memory  # noqa: E402
 from sim.loop import Simulation, StopFlag  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
@@ -50,6 +51,7 @@ def main() -> None:
                     help="runs per resolution, alternated between the resolutions; with more than one the median "
                          "and the range are printed too (the host's noise is +-10-20 %%)")
     args = ap.parse_args()
+    print(policy_line(retain_freed_memory()))
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     rates: dict[tuple[int, int], list[float]] = {size: [] for size in TARGETS}
     for _ in range(max(args.repeat, 1)):

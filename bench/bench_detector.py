@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from sim.heap import policy_line, retain_freed_memory  # noqa: E402
 from sim.messages import MarkerDetection  # noqa: E402
 from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
@@ -212,6 +213,7 @@ def main(argv=None):
                     help="scenario override for the project-renderer part, e.g. camera.antialiasing_samples=1 "
                          "(repeatable)")
     a = ap.parse_args(argv)
+    print(policy_line(retain_freed_memory()))
     render_bench(a.seed, frames_per_file=a.frames, overrides=tuple(a.overrides))
     if a.render_only:
         return

@@ -18,6 +18,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+from sim.heap import policy_line, retain_freed_memory  # noqa: E402
 from sim.loop import Simulation, StopFlag  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
@@ -34,6 +35,7 @@ def main() -> None:
     ap.add_argument("scenario", nargs="?", type=Path, default=ROOT / "scenarios" / "nominal.toml")
     ap.add_argument("--runs", type=int, default=5, help="measured runs after the first (default 5)")
     args = ap.parse_args()
+    print(policy_line(retain_freed_memory()))
     path = args.scenario
     sc = load_scenario(path)
     wall_rates, cpu_rates = [], []

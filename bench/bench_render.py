@@ -47,6 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sim.camera.approach import approach_state  # noqa: E402
 from sim.camera.renderer import FULL_FRAME, CameraRenderer  # noqa: E402
 from sim.camera_params import CONDITION_CHOICES  # noqa: E402
+from sim.heap import policy_line, retain_freed_memory  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
 
@@ -169,6 +170,7 @@ def main(argv=None) -> int:
     ap.add_argument("--stages", action="store_true",
                     help="only the plain render, split into stages, and the raster cost of each layer")
     args = ap.parse_args(argv)
+    print(policy_line(retain_freed_memory()))
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes]
     overrides = tuple(args.overrides)
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "

@@ -12,6 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sim.heap import policy_line, retain_freed_memory  # noqa: E402
 from sim.loop import run_scenario  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 from sim.telemetry import TelemetryWriter  # noqa: E402
@@ -21,6 +22,7 @@ RUNS = 3
 
 def main() -> None:
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "scenarios" / "nominal.toml"
+    print(policy_line(retain_freed_memory()))
     sc = load_scenario(path)
     spent_s = [0.0]
     untimed = TelemetryWriter.on_control_tick

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from aircraft.adapter import AircraftError
 from sim.camera.gl import RenderError
+from sim.heap import retain_freed_memory
 from sim.loop import OutputError
 from sim.params import ParamError, describe
 from sim.regression import CheckInterrupted
@@ -126,6 +127,7 @@ def _cmd_describe(_args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    retain_freed_memory()      # every frame reuses the last one's memory (sim/heap.py)
     if getattr(args, "handler", None) is not None:  # sweep, tune: sim/sweep/cli.py
         from sim.sweep.cli import handle
         return handle(args)

@@ -18,6 +18,7 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.heap import retain_freed_memory
 from sim.loop import StopFlag
 
 FAILED_ERROR = "error"          # outcome of a run that raised or whose worker died
@@ -105,6 +106,7 @@ class WorkerContext:
     """One per worker: resolves the fly function once and flies runs into ``runs_dir/<id>/``."""
 
     def __init__(self, spec: WorkerSpec) -> None:
+        retain_freed_memory()      # one per worker process (spawned or a Ray actor): sim/heap.py
         self.spec = spec
         self.fly = _resolve(spec.fly)
         self.runs_flown = 0
