@@ -788,8 +788,11 @@ def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
         # not blurred further: a blur would carry the open gate of a bright sky down over the far markers at
         # the horizon, which the erosion in the black level has kept out
         w_in = _upsampled_crop(w_small, size=(W, H), rows=rows, cols=cols, ys=ys, xs=xs)
-        open_ = w_in > 0.0
-        bg_in[open_] = np.rint(bg_in[open_] * (1.0 - w_in[open_]) + norm_in[open_] * w_in[open_]).astype(np.uint8)
+        # bg (1 - w) + norm w in float32, rounded half to even (convertScaleAbs, as np.rint): where w is 0 that is
+        # bg exactly, so the whole crop is blended in five OpenCV passes (boolean indexing took 3x as long)
+        blend = cv2.add(cv2.multiply(bg_in, cv2.subtract(1.0, w_in), dtype=cv2.CV_32F),
+                        cv2.multiply(norm_in, w_in, dtype=cv2.CV_32F))
+        cv2.convertScaleAbs(blend, dst=bg_in)
     cn8 = cv2.divide(chroma, bg, scale=params.ref_level)
     return h, cn8, v, bg
 
