@@ -165,8 +165,8 @@ def test_camera_conditions_prepared_during_the_raster_give_the_frame_of_apply():
 
 
 def test_camera_plan_steps_keep_their_maps_and_overlays_apart():
-    """A plan holds every run's overlay and every blur's maps at once (kept buffers per step): no two of them
-    share memory, or the second would overwrite the first before the pixels are done."""
+    """A plan holds every run's overlay and every blur's homographies and sky mask at once: no two of them share
+    memory, or the second would overwrite the first before the pixels are done."""
     sc = scenario_with("imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12", width=320, height=240)
     st = dataclasses.replace(approach_state(sc, distance_m=60.0), omega_body_radps=np.array([0.05, 0.4, 0.02]))
     with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(3)) as r:
@@ -179,7 +179,10 @@ def test_camera_plan_steps_keep_their_maps_and_overlays_apart():
         if kind in ("concrete", "encode") and args[0].overlay is not None:
             arrays.append(args[0].overlay)
         elif kind == "blur_linear":
-            arrays += [m for _, _, xa, xw in args[0].first for m in (xa, xw)] + [m for _, m in args[0].finer]
+            blur = args[0]
+            arrays += [H for _, _, *pairs in blur.first for pair in pairs for H in pair]
+            arrays += [H for _, _, pair in blur.finer for H in pair]
+            arrays += [] if blur.sky_mask is None else [blur.sky_mask]
     assert len(arrays) >= 6
     assert not any(np.shares_memory(x, y) for i, x in enumerate(arrays) for y in arrays[i + 1:])
 

@@ -41,7 +41,8 @@ motion_blur               average of the image warped to the camera poses during
                           scene as the ground plane z = 0 (and the sky as infinitely far),
                           exact for everything but the occluder boxes; per row 2**L
                           sub-exposures at most 1 px apart, summed by recursive doubling in
-                          L + 1 remaps; rows that move less than MIN_BLUR_PX stay sharp
+                          L + 1 resamplings along ground / sky homographies; rows that move
+                          less than MIN_BLUR_PX stay sharp
 noise                     uniform noise U(-a, a), a = noise_amplitude_dn in 8-bit levels, added
                           independently to every pixel and channel of the encoded image
                           (variance a**2/3, plus the 1/12 of rounding), then rounded and clipped;
@@ -54,7 +55,6 @@ from __future__ import annotations
 
 import colorsys
 import functools
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -84,6 +84,11 @@ FLARE_PALETTES = {
     "white": ((1.0, 1.0, 1.0), (0.95, 0.95, 1.0)),
     "red_blue": ((1.0, 0.15, 0.10), (0.20, 0.35, 1.0)),
 }
+
+
+def _pixel_shift(dx: float, dy: float) -> np.ndarray:
+    """The 3x3 homogeneous translation of pixel coordinates by (dx, dy)."""
+    return np.array([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]])
 
 
 def skew(w: np.ndarray) -> np.ndarray:
@@ -245,14 +250,18 @@ class _RunParts:
 
 @dataclass(frozen=True)
 class BlurPlan:
-    """A frame's motion blur as remaps (:meth:`ImagingPipeline._blur_plan`): the image rows [start, stop) of each
-    level (:meth:`ImagingPipeline.blur_levels`), the first level's runs of rows (r0, r1, map into the
-    accumulator, map into the other half; rows of the outer band) and each finer level's (rows of the band,
-    map); maps (rows, W, 2) float32 for cv2.remap, views of the pipeline's kept buffers."""
+    """A frame's motion blur as resamplings (:meth:`ImagingPipeline._blur_plan`): the image rows [start, stop) of
+    each level (:meth:`ImagingPipeline.blur_levels`); the first level's runs of rows (r0, r1, homographies into
+    the accumulator, into the other half; rows of the outer band) and each finer level's (r0, r1, homographies);
+    each a (ground, sky) pair of 3x3 float64 matrices from the band's pixel-index coordinates to the read
+    image's; the band's rows as runs (lo, hi, "ground" / "sky" / "mixed") and the sky pixels of the mixed run,
+    (rows, W, 1) bool, or None (:meth:`ImagingPipeline._horizon_rows`)."""
 
     bands: tuple[tuple[int, int], ...]
-    first: tuple[tuple[int, int, np.ndarray, np.ndarray], ...]
-    finer: tuple[tuple[slice, np.ndarray], ...]
+    first: tuple[tuple[int, int, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], ...]
+    finer: tuple[tuple[int, int, tuple[np.ndarray, np.ndarray]], ...]
+    split: tuple[tuple[int, int, str], ...]
+    sky_mask: np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -339,7 +348,7 @@ class ImagingPipeline:
             if cond == "normal":
                 continue
             if cond == "motion_blur":
-                blur = None if state is None else self._blur_plan(state=state, slot=len(steps))
+                blur = None if state is None else self._blur_plan(state=state)
                 if domain == "encoded":
                     # still encoded, so no linear value exceeds 1: blurred on 16-bit levels (_motion_blur_encoded)
                     if blur is not None:
@@ -673,6 +682,19 @@ class ImagingPipeline:
         p_body = np.asarray(state.p_runway_m) + np.asarray(state.v_runway_mps) * dt_s
         return self.camera.pose_in_runway(R_body_to_runway=R_body, p_body_runway_m=p_body)
 
+    def _warp_homographies(self, *, state, dt_s: float, mid: tuple[np.ndarray, np.ndarray] | None = None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """H_ground, H_sky (continuous pixel coordinates) and the ray matrix R_k K^-1 of
+        :meth:`warp_to_mid_exposure`'s equations, for the camera ``dt_s`` off mid-exposure; ``mid``: the
+        mid-exposure camera's pose (R_0, p_0), where the caller has it."""
+        R0, p0 = self._camera_pose_at(state=state, dt_s=0.0) if mid is None else mid
+        Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
+        ray = Rk @ self._K_inv
+        plane = np.outer(pk - p0, (0.0, 0.0, 1.0))
+        plane[np.diag_indices(3)] -= pk[2]
+        project = self.camera.K @ R0.T
+        return project @ plane @ ray, project @ ray, ray
+
     def warp_to_mid_exposure(self, *, state, dt_s: float, pad_cells: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Where each pixel of the image ``dt_s`` off mid-exposure looks in the mid-exposure image, on the
         coarse grid of :meth:`_coarse_pixels` (pixel-index units): pixel (i, j) of the image at mid + dt sees
@@ -690,13 +712,7 @@ class ImagingPipeline:
         of the grid with the stacked [H_ground; H_sky; d_z row] gives both images of x and the ray's height
         component; |d| = |K^-1 x| is kept per grid.
         """
-        R0, p0 = self._camera_pose_at(state=state, dt_s=0.0)
-        Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
-        K, K_inv = self.camera.K, self._K_inv
-        ray = Rk @ K_inv
-        plane = np.outer(pk - p0, np.array([0.0, 0.0, 1.0])) - pk[2] * np.eye(3)
-        H_ground = K @ R0.T @ plane @ ray
-        H_sky = K @ R0.T @ ray
+        H_ground, H_sky, ray = self._warp_homographies(state=state, dt_s=dt_s)
         pix = self._coarse_pixels(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
         y = pix @ np.vstack([H_ground, H_sky, ray[2:3]]).T                # (hc, wc, 7): x_ground, x_sky, d_z
         ground = y[..., 6] > 1e-6 * self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
@@ -713,9 +729,8 @@ class ImagingPipeline:
         is where it looks at mid-exposure; and an (H,) bound on |D| per image row (the larger of the two
         coarse rows around it: interpolation does not exceed it).
 
-        The full-resolution fields are their bilinear interpolation (:meth:`_full_rows`), which is linear:
-        the interpolation of M + c D is M + c D of the interpolations, so each map the blur remaps along is
-        interpolated from one coarse field, without full-resolution M and D.
+        The blur itself resamples along exact homographies (:meth:`_blur_plan`); these fields give its
+        per-row bound (:meth:`blur_levels`) and the extent (:meth:`blur_extent_px`).
         """
         half = self.imaging.motion_blur_exposure_s / 2.0
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
@@ -729,37 +744,6 @@ class ImagingPipeline:
         below = np.searchsorted(gy, np.arange(h), side="right") - 1        # padded coarse row at or above
         row_bound = np.maximum(coarse_row[below], coarse_row[below + 1])
         return mid, sweep, row_bound
-
-    def _coarse_index_grid(self) -> np.ndarray:
-        """(hc', wc', 2) float32 pixel-index coordinates of the padded coarse cell centres: interpolated
-        (:meth:`_full_rows`) they give each pixel's own (x, y), the identity map of cv2.remap."""
-        key = "coarse_index_grid"
-        if key not in self._buffers:
-            uc, vc = self._coarse_centres(step_px=MOTION_GRID_PX, pad_cells=MOTION_GRID_PAD_CELLS)
-            uu, vv = np.meshgrid(uc - 0.5, vc - 0.5)
-            self._buffers[key] = np.stack([uu, vv], axis=-1).astype(np.float32)
-        return self._buffers[key]
-
-    def _full_rows(self, coarse: np.ndarray, *, start: int, stop: int, buffer: str) -> np.ndarray:
-        """Image rows start..stop-1 of a padded coarse field interpolated to full resolution, (stop - start, W, 2):
-
-            full(j) = coarse((j + 1/2) / s - 1/2),   j = 0 .. (n + 2p) s - 1,   image pixel j - p s
-
-        (s = MOTION_GRID_PX, n coarse cells across, p = MOTION_GRID_PAD_CELLS), whose image window never
-        reaches resize's clamped border.  Only the coarse rows these image rows interpolate between are
-        resized (the scale stays s, so each row's weights are those of the whole field's resize); a view of the
-        kept buffer named ``buffer``, overwritten by the next call with that name.
-        """
-        s, o = MOTION_GRID_PX, MOTION_GRID_PAD_CELLS * MOTION_GRID_PX
-        first = (start + o + 0.5) / s - 0.5                 # coarse row coordinate of the first and last rows
-        last = (stop - 1 + o + 0.5) / s - 0.5
-        j0, j1 = int(math.floor(first)), min(int(math.floor(last)) + 2, coarse.shape[0])
-        rows = j1 - j0
-        size = (coarse.shape[1] * s, rows * s)
-        buf = self._buffer(buffer, channels=2, size=(coarse.shape[1] * s, coarse.shape[0] * s))
-        full = cv2.resize(coarse[j0:j1], size, dst=buf[:rows * s], interpolation=cv2.INTER_LINEAR)
-        r = start + o - j0 * s
-        return full[r:r + stop - start, o:o + self.camera.width_px]
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
@@ -796,13 +780,18 @@ class ImagingPipeline:
     def _motion_blur(self, lin: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
         """The mean of the mid-exposure image over the sweep, 2**L sub-exposures, by recursive doubling.
 
-        out(x) = 2**-L sum_j I(M(x) + s_j D(x)),   s_j = (j + 1/2) 2**-L - 1/2,   j = 0 .. 2**L - 1
+        out(x) = 2**-L sum_j I(H(s_j T) x),   s_j = (j + 1/2) 2**-L - 1/2,   j = 0 .. 2**L - 1
+
+        (H(t): where the image t off mid-exposure sees the mid image, :meth:`warp_to_mid_exposure`; to the
+        first order in the motion M(x) + s_j D(x), the sweep of :meth:`blur_fields`.)
 
         A box of 2**L samples is the convolution of L two-sample boxes with
-        offsets D/2, D/4, ..., D/2**L: the first level averages two remaps of
-        the rendered frame (at s = s_0 and s_0 + 1/2), each further level
-        averages the previous one with itself shifted by D / 2**l, one remap:
-        L + 1 remaps instead of 2**L.  L varies with the row (:meth:`blur_levels`):
+        offsets D/2, D/4, ..., D/2**L: the first level averages two resamplings
+        of the rendered frame (at the poses s_0 T and (s_0 + 1/2) T off
+        mid-exposure, T the exposure), each further level averages the previous
+        one with itself shifted by D / 2**l (the homography of T / 2**l), one
+        resampling: L + 1 instead of 2**L (``cv2.warpPerspective`` along the
+        homographies of :meth:`_blur_plan`, no per-pixel maps).  L varies with the row (:meth:`blur_levels`):
         on approach the near ground at the bottom of the frame sweeps 20 px
         while the far ground barely moves, so the finer levels cover a band of
         rows only.
@@ -814,13 +803,13 @@ class ImagingPipeline:
         samples the frame differs by 0.1-0.2 levels of 255 on average, up to a
         few levels at sharp edges (tests/test_camera_conditions.py); within a
         blur length of the image border the replicated border enters once per
-        level.  Works on ``lin`` in place (the remaps read an RGBA copy of it).  ``plan``: :meth:`_blur_plan`.
+        level.  Works on ``lin`` in place (the warps read an RGBA copy of it).  ``plan``: :meth:`_blur_plan`.
         """
-        # OpenCV remaps 4-channel float images about 3x faster than 3-channel ones
+        # OpenCV resamples 4-channel float images about 3x faster than 3-channel ones
         rgba = cv2.cvtColor(lin, cv2.COLOR_RGB2RGBA, dst=self._buffer("rgba", channels=4))
         acc = self._doubling(rgba, plan=plan)
         a, b = plan.bands[0]
-        # in place: the remaps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
+        # in place: the warps read the RGBA copy; rows that move less than MIN_BLUR_PX stay as they are
         cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=lin[a:b])
         return lin
 
@@ -831,7 +820,7 @@ class ImagingPipeline:
         k = round(65535 x decode(code)) by table (:func:`srgb_decode_lut16`, straight into 4 channels), the
         same doubling on the levels, and :func:`encode_levels` back without a float multiply: half the memory
         traffic of float32, and no float conversion either way.  The encoded frame's radiance is at most
-        1 (65535), and so is any average of it; each remap and average rounds to the level, 0.5 / 65535 of
+        1 (65535), and so is any average of it; each warp and average rounds to the level, 0.5 / 65535 of
         full scale (against 1/255/12.92 between the darkest 8-bit codes): at most a code here and there
         moves by one against the float32 blur (tests/test_camera_conditions.py).
         """
@@ -846,18 +835,22 @@ class ImagingPipeline:
         cv2.cvtColor(acc, cv2.COLOR_RGBA2RGB, dst=levels[a:b])
         return levels
 
-    def _blur_plan(self, *, state, slot: int = 0) -> BlurPlan | None:
-        """The remaps of :meth:`_doubling` for the state's sweep (:meth:`blur_fields`, :meth:`blur_levels`), None
-        if nothing moves enough to blur.
+    def _blur_plan(self, *, state) -> BlurPlan | None:
+        """The resamplings of :meth:`_doubling` for the state's sweep (:meth:`blur_fields`, :meth:`blur_levels`),
+        None if nothing moves enough to blur.
 
-        Each remap's full-resolution map is interpolated straight from one coarse field (M + s0 D,
-        M + (s0 + 1/2) D over each run of rows with one s0, then grid + D / 2**l for level l), before the
-        image exists; the maps lie in kept buffers per ``slot`` (the step's place in the frame's plan) and
-        remap index.
+        Each is a pair of homographies (ground, sky) from the pixel-index coordinates of the outer band's rows
+        to those of the image it reads, from :meth:`warp_to_mid_exposure`'s equations: the first level over
+        each run of rows with one s0 reads the frame at the poses s0 T and (s0 + 1/2) T off mid-exposure, level
+        l >= 2 reads the accumulator (the band's own rows) at T / 2**l, where x + D(x) / 2**l lies to the first
+        order in the motion.  Which of the two applies is the mid-exposure camera's ray through each pixel:
+        its rows are ground, sky or both (the horizon crosses them: :class:`BlurPlan`).  Both homographies agree
+        at the horizon (a ground point at infinity), so the seam is continuous.
         """
-        if self.imaging.motion_blur_exposure_s <= 0.0:
+        exposure_s = self.imaging.motion_blur_exposure_s
+        if exposure_s <= 0.0:
             return None
-        mid, sweep, row_bound = self.blur_fields(state=state)
+        row_bound = self.blur_fields(state=state)[2]
         bands = self.blur_levels(row_bound)
         if not bands:
             return None
@@ -866,38 +859,83 @@ class ImagingPipeline:
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
         s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
-        maps = itertools.count()
+        mid = self._camera_pose_at(state=state, dt_s=0.0)
+        # band pixel index (x, j) -> image pixel index (x, a + j) -> continuous -> the read image's index
+        into = _pixel_shift(0.5, 0.5 + a)
 
-        def full_rows(coarse: np.ndarray, *, start: int, stop: int) -> np.ndarray:
-            return self._full_rows(coarse, start=start, stop=stop, buffer=f"blur_map_{slot}_{next(maps)}")
+        def homographies(dt_s: float, *, reads_band: bool) -> tuple[np.ndarray, np.ndarray]:
+            back = _pixel_shift(-0.5, -0.5 - (a if reads_band else 0.0))
+            H_ground, H_sky, _ = self._warp_homographies(state=state, dt_s=dt_s, mid=mid)
+            return back @ H_ground @ into, back @ H_sky @ into
 
-        # the first level over each run of rows with one s0 (the bands' edges bound a few runs): rows r0..r1-1
-        # of the band, the maps into the accumulator and into the other half
         edges = np.flatnonzero(np.diff(s0)) + 1
-        first = tuple((r0, r1, full_rows(cv2.scaleAdd(sweep, float(s0[r0]), mid), start=a + r0, stop=a + r1),
-                       full_rows(cv2.scaleAdd(sweep, float(s0[r0]) + 0.5, mid), start=a + r0, stop=a + r1))
+        first = tuple((r0, r1, homographies(float(s0[r0]) * exposure_s, reads_band=False),
+                       homographies((float(s0[r0]) + 0.5) * exposure_s, reads_band=False))
                       for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]))
-        grid = self._coarse_index_grid() - np.array([0.0, a], dtype=np.float32)   # the band's own rows (y - a)
-        finer = tuple((slice(start - a, stop - a),
-                       full_rows(cv2.scaleAdd(sweep, 0.5 ** level, grid), start=start, stop=stop))
+        finer = tuple((start - a, stop - a, homographies(exposure_s * 0.5 ** level, reads_band=True))
                       for level, (start, stop) in enumerate(bands[1:], start=2))
-        return BlurPlan(bands=tuple(bands), first=first, finer=finer)
+        split, sky_mask = self._horizon_rows(a=a, b=b, R0=mid[0])
+        return BlurPlan(bands=tuple(bands), first=first, finer=finer, split=split, sky_mask=sky_mask)
+
+    def _horizon_rows(self, *, a: int, b: int, R0: np.ndarray
+                      ) -> tuple[tuple[tuple[int, int, str], ...], np.ndarray | None]:
+        """Image rows a..b-1 as runs (band rows lo, hi, "ground" / "sky" / "mixed") by the ray through each pixel of
+        the mid-exposure camera (orientation ``R0``; ground where the ray points down, d_z > 0), and for the mixed
+        rows (the horizon line crosses them: one run) a (rows, W, 1) bool mask of their sky pixels, else None.
+
+        d_z is linear in the pixel, so a row's two end pixels decide whether it is all ground or all sky."""
+        dz = (R0 @ self._K_inv)[2]
+        w = self.camera.width_px
+        v = np.arange(a, b) + 0.5
+        ends = dz[0] * np.array([[0.5], [w - 0.5]]) + dz[1] * v + dz[2]           # (2, rows)
+        kind = np.where((ends > 0.0).all(axis=0), 0, np.where((ends <= 0.0).all(axis=0), 1, 2))
+        edges = [0, *(np.flatnonzero(np.diff(kind)) + 1).tolist(), b - a]
+        split = tuple((lo, hi, ("ground", "sky", "mixed")[int(kind[lo])]) for lo, hi in zip(edges[:-1], edges[1:]))
+        mixed = np.flatnonzero(kind == 2)
+        if mixed.size == 0:
+            return split, None
+        u = np.arange(w) + 0.5
+        rows = v[mixed[0]:mixed[-1] + 1]
+        return split, (dz[0] * u[None, :] + dz[1] * rows[:, None] + dz[2] <= 0.0)[..., None]
+
+    def _warp_rows(self, src: np.ndarray, dst: np.ndarray, *, rows: tuple[int, int],
+                   homographies: tuple[np.ndarray, np.ndarray], plan: BlurPlan) -> None:
+        """dst[r0:r1] (the band's rows r0..r1-1) = ``src`` resampled (bilinear, border replicated) at H x, H the
+        ground homography for ground pixels and the sky one for sky pixels (:meth:`_horizon_rows`)."""
+        r0, r1 = rows
+        w = self.camera.width_px
+        flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+        H_ground, H_sky = homographies
+        mixed_from = next((lo for lo, _, kind in plan.split if kind == "mixed"), 0)
+        for lo, hi, kind in plan.split:
+            s, e = max(lo, r0), min(hi, r1)
+            if s >= e:
+                continue
+            roi = _pixel_shift(0.0, float(s))              # the ROI's row 0 is band row s
+            out = dst[s:e]
+            cv2.warpPerspective(src, (H_sky if kind == "sky" else H_ground) @ roi, (w, e - s), dst=out, flags=flags,
+                                borderMode=cv2.BORDER_REPLICATE)
+            if kind == "mixed":
+                sky = self._buffer(f"sky_{src.dtype.name}", channels=src.shape[2], dtype=src.dtype)[:e - s]
+                cv2.warpPerspective(src, H_sky @ roi, (w, e - s), dst=sky, flags=flags,
+                                    borderMode=cv2.BORDER_REPLICATE)
+                np.copyto(out, sky, where=plan.sky_mask[s - mixed_from:e - mixed_from])
 
     def _doubling(self, rgba: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
         """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
-        or 16-bit levels), along the maps of :meth:`_blur_plan`: the blurred rows of the outer band,
+        or 16-bit levels), along the homographies of :meth:`_blur_plan`: the blurred rows of the outer band,
         (b - a, W, 4), in a kept buffer of ``rgba``'s depth."""
         (a, b) = plan.bands[0]
         depth = rgba.dtype
         warped = self._buffer(f"warped_{depth.name}", channels=4, dtype=depth)
         acc = self._buffer(f"acc_{depth.name}", channels=4, dtype=depth)[:b - a]   # row j is image row a + j
-        for r0, r1, xy_acc, xy_warped in plan.first:
-            for xy, dst in ((xy_acc, acc), (xy_warped, warped)):
-                cv2.remap(rgba, xy, None, cv2.INTER_LINEAR, dst=dst[r0:r1], borderMode=cv2.BORDER_REPLICATE)
+        for r0, r1, into_acc, into_warped in plan.first:
+            self._warp_rows(rgba, acc, rows=(r0, r1), homographies=into_acc, plan=plan)
+            self._warp_rows(rgba, warped, rows=(r0, r1), homographies=into_warped, plan=plan)
         cv2.addWeighted(acc, 0.5, warped[:b - a], 0.5, 0.0, dst=acc)
-        for rows, xy in plan.finer:
-            cv2.remap(acc, xy, None, cv2.INTER_LINEAR, dst=warped[rows], borderMode=cv2.BORDER_REPLICATE)
-            cv2.addWeighted(acc[rows], 0.5, warped[rows], 0.5, 0.0, dst=acc[rows])
+        for r0, r1, shift in plan.finer:
+            self._warp_rows(acc, warped, rows=(r0, r1), homographies=shift, plan=plan)
+            cv2.addWeighted(acc[r0:r1], 0.5, warped[r0:r1], 0.5, 0.0, dst=acc[r0:r1])
         return acc
 
     def _noise_words(self) -> np.ndarray | None:
