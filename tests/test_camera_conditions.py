@@ -16,7 +16,8 @@ import pytest
 
 from tests.camera_helpers import laplacian_energy, scenario_with
 from sim.camera.approach import approach_state, make_state
-from sim.camera.conditions import encode_levels, encode_linear, gain_lut, srgb_decode_lut, srgb_decode_lut16
+from sim.camera.conditions import (encode_levels, encode_linear, gain_lut, rotation_from_vector, srgb_decode_lut,
+                                   srgb_decode_lut16)
 from sim.camera.renderer import CameraRenderer
 
 W, H = 320, 240
@@ -255,6 +256,27 @@ def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps)
     assert err.mean() < 0.5
     assert np.percentile(err, 99) <= 8.0
     assert np.abs(fast - base.image_rgb).mean() > 3.0 * err.mean()
+
+
+def test_camera_motion_blur_across_a_rolled_horizon_matches_the_direct_average(rig):
+    """Rolled 15 degrees and rolling: the horizon crosses rows that blur, where ground pixels take the ground
+    homography and sky pixels the sky one (a mixed run of rows in the plan)."""
+    scenario, renderer, state, _ = rig
+    R = np.asarray(state.R_body_to_runway) @ rotation_from_vector(np.radians([-15.0, 10.0, 0.0]))
+    rolling = make_state(p_runway_m=state.p_runway_m, R_body_to_runway=R, v_runway_mps=state.v_runway_mps,
+                         omega_body_radps=(2.0, 0.0, 0.0))
+    pipe = renderer.pipeline
+    lin = cv2.LUT(renderer.render(rolling, conditions=()).image_rgb, srgb_decode_lut())
+    plan = pipe._blur_plan(state=rolling)
+    assert [kind for *_, kind in plan.split] == ["sky", "mixed", "ground"]
+    fast = encode_linear(pipe._motion_blur(lin.copy(), plan=plan)).astype(np.float64)
+    ref = encode_linear(_direct_blur(pipe, lin, state=rolling, samples=64)).astype(np.float64)
+    m = int(math.ceil(pipe.blur_extent_px(state=rolling)))
+    err = np.abs(fast - ref)[m:-m, m:-m]
+    # measured at 320x240: mean 0.23 levels of 255, 99th percentile 3, against a blur that moves 1.9 on average
+    assert err.mean() < 0.5
+    assert np.percentile(err, 99) <= 8.0
+    assert np.abs(fast - encode_linear(lin)).mean() > 3.0 * err.mean()
 
 
 @pytest.mark.parametrize("q_radps", [0.0, 0.5])
