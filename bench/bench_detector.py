@@ -9,8 +9,10 @@ positions, and the median ms per 640x480 frame on the full frame and with
 the hint.  Then, for the paper pipeline and the blob pipeline: per-colour accuracy
 next to the paper's, per-condition detection rates, false positives per
 image, the occlusion fraction up to which markers are still found (every
-10 % occlusion bin with recall >= 90 %), median ms per 640x480 frame; then
-the same on approach-geometry images (20-300 m); then position-fix errors.
+10 % occlusion bin with recall >= 90 %); the same on approach-geometry images
+(20-300 m); the median ms per 640x480 photograph of both pipelines, timed
+alternately per image, and their median per-image ratio (a figure the host's
+load moves far less than the milliseconds); then position-fix errors.
 """
 from __future__ import annotations
 
@@ -77,13 +79,20 @@ def print_result(name, res, *, with_paper: bool):
     print(f"  median detector time: {np.median(res.times_ms):.2f} ms per frame")
 
 
-def timing_640(photos, detect, n=60) -> float:
-    ts = []
-    for p in photos[:n]:
-        t0 = time.perf_counter()
-        detect(p.image_rgb)
-        ts.append((time.perf_counter() - t0) * 1e3)
-    return float(np.median(ts))
+def paired_timing_640(photos, detectors: dict) -> dict[str, float]:
+    """Median ms per photograph of each detector, the detectors alternating per image (the order rotating) so that
+    the host's load falls on all of them alike, and the median per-image ratio of each to the first."""
+    names = list(detectors)
+    ts = {k: [] for k in names}
+    for i, p in enumerate(photos):
+        for k in names[i % len(names):] + names[:i % len(names)]:
+            t0 = time.perf_counter()
+            detectors[k](p.image_rgb)
+            ts[k].append((time.perf_counter() - t0) * 1e3)
+    first = np.asarray(ts[names[0]])
+    out = {f"{k} ms": float(np.median(v)) for k, v in ts.items()}
+    out.update({f"{k} / {names[0]}": float(np.median(np.asarray(v) / first)) for k, v in ts.items() if k != names[0]})
+    return out
 
 
 def pose_reference_table(rng, trials=300):
@@ -225,11 +234,17 @@ def main(argv=None):
     print(f"synthesised {len(photos)} paper-geometry and {len(approach)} approach images in {time.time() - t0:.0f} s "
           f"(tests/photo_synth.py, seed {a.seed})")
     det = MarkerDetector()
-    for name, fn in (("paper pipeline", lambda im: detect_markers_paper(im, thresholds=det.thresholds)),
-                     ("blob pipeline", det.detect)):
+    pipelines = {"paper pipeline": lambda im: detect_markers_paper(im, thresholds=det.thresholds),
+                 "blob pipeline": det.detect}
+    for name, fn in pipelines.items():
         print_result(f"{name}, paper geometry (~6 m)", run_set(photos, fn, COLORS), with_paper=True)
         print_result(f"{name}, approach geometry (20-300 m)", run_set(approach, fn, COLORS), with_paper=False)
-        print(f"  median ms per 640x480 frame (paper-geometry images): {timing_640(photos, fn):.2f}")
+    times = paired_timing_640(photos, pipelines)
+    print(f"\n== detector time per 640x480 photograph ({len(photos)} paper-geometry images, the two pipelines "
+          f"alternating per image)")
+    print(f"  median ms: paper pipeline {times['paper pipeline ms']:.2f}, blob pipeline {times['blob pipeline ms']:.2f}; "
+          f"median per-image ratio blob / paper {times['blob pipeline / paper pipeline']:.3f}")
+    print(f"  the issue's target, 4 ms where the paper pipeline took 18-21 ms: a ratio of {4 / 21:.2f}-{4 / 18:.2f}")
     pose_reference_table(np.random.default_rng(a.seed + 1))
     pose_from_detector(approach, det)
 
