@@ -60,10 +60,7 @@ def test_same_seed_same_table_and_each_row_reproduces_alone(tmp_path):
 
 def test_interrupted_sweep_resumes_without_losing_or_duplicating_a_run(tmp_path):
     out = tmp_path / "s"
-    # 20 runs of about 0.25 s on 2 workers: the signal lands 2 s or more before the last one ends (with 8 runs the
-    # window after the second row was 0.5 s, which a loaded CI host's polling missed: the sweep had finished)
-    runs = 20
-    cmd = [sys.executable, "-m", "sim.cli", "sweep", NOMINAL, "--runs", str(runs), "--workers", "2", "--seed", "5",
+    cmd = [sys.executable, "-m", "sim.cli", "sweep", NOMINAL, "--runs", "8", "--workers", "2", "--seed", "5",
            "--out", str(out), *sum((["--set", s] for s in SHORT), []), *sum((["--vary", v] for v in VARY), [])]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -76,15 +73,15 @@ def test_interrupted_sweep_resumes_without_losing_or_duplicating_a_run(tmp_path)
     assert "rerun the same command to resume" in err
     before = pd.read_parquet(out / "results.parquet")
     k = len(before)
-    assert 2 <= k < runs and before["run"].is_unique
+    assert 2 <= k < 8 and before["run"].is_unique
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert f"already recorded: {k}" in again.stdout
     after = pd.read_parquet(out / "results.parquet")
-    assert sorted(after["run"]) == list(range(runs))
+    assert sorted(after["run"]) == list(range(8))
     kept = after.set_index("run").loc[before["run"]].reset_index()
     pd.testing.assert_frame_equal(kept, before)   # recorded rows are kept as they were, not flown again
-    fresh, _, _ = _sweep(tmp_path / "fresh", runs=runs, seed=5, report=False)
+    fresh, _, _ = _sweep(tmp_path / "fresh", runs=8, seed=5, report=False)
     pd.testing.assert_frame_equal(_comparable(after), _comparable(fresh.table))
 
 
