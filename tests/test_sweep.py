@@ -62,7 +62,10 @@ def test_interrupted_sweep_resumes_without_losing_or_duplicating_a_run(tmp_path)
     out = tmp_path / "s"
     cmd = [sys.executable, "-m", "sim.cli", "sweep", NOMINAL, "--runs", "8", "--workers", "2", "--seed", "5",
            "--out", str(out), *sum((["--set", s] for s in SHORT), []), *sum((["--vary", v] for v in VARY), [])]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the sweep must see Ctrl-C even where the test runner was started with SIGINT ignored (a background job of a
+    # non-interactive shell, nohup, some CI runners): the child would inherit the ignore and fly every run
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while len(list((out / "rows").glob("*.json"))) < 2 if (out / "rows").exists() else True:
         assert time.time() < deadline and proc.poll() is None, proc.communicate()
