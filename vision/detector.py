@@ -866,6 +866,42 @@ def _channel_mask(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRan
     return mask
 
 
+MAX_SHARED_MASKS = 8   # ranges that :func:`_channel_masks` codes as the bits of one uint8 plane
+
+
+@cache
+def _bit_tables(ranges: tuple[ColorRange, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    """For :func:`_channel_masks`: (256,) uint8 tables, read-only, of the hue, chroma and value levels with bit k set
+    where range k admits them, and per range the table of codes to its mask (255 where bit k is set)."""
+    level = np.arange(U8_LEVELS)
+    hue = np.zeros(U8_LEVELS, np.uint8)
+    chroma = np.zeros(U8_LEVELS, np.uint8)
+    value = np.zeros(U8_LEVELS, np.uint8)
+    for k, r in enumerate(ranges):
+        hue |= np.where(_hue_lut(r) > 0, 1 << k, 0).astype(np.uint8)
+        chroma |= np.where(level >= r.sat_min, 1 << k, 0).astype(np.uint8)
+        value |= np.where(level >= r.val_min, 1 << k, 0).astype(np.uint8)
+    masks = tuple(np.where(level & (1 << k), 255, 0).astype(np.uint8) for k in range(len(ranges)))
+    for t in (hue, chroma, value, *masks):
+        t.flags.writeable = False
+    return hue, chroma, value, masks
+
+
+def _channel_masks(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, ranges: dict[str, ColorRange]) -> dict[str, np.ndarray]:
+    """:func:`_channel_mask` of each range (bit-identical), the planes read once for all of them: one table look-up
+    per plane sets bit k where range k admits the level, their AND holds every range's mask as a bit, and one
+    look-up per range takes its mask out (for four ranges 7 passes over the planes instead of 12)."""
+    if len(ranges) == 1 or len(ranges) > MAX_SHARED_MASKS:
+        return {name: _channel_mask(h=h, c=c, v=v, rng_=r) for name, r in ranges.items()}
+    hue, chroma, value, masks = _bit_tables(tuple(ranges.values()))
+    code = cv2.LUT(h, hue)
+    if any(r.sat_min > 0 for r in ranges.values()):
+        code = cv2.bitwise_and(code, cv2.LUT(c, chroma))
+    if any(r.val_min > 0 for r in ranges.values()):
+        code = cv2.bitwise_and(code, cv2.LUT(v, value))
+    return {name: cv2.LUT(code, table) for name, table in zip(ranges, masks)}
+
+
 def _growth_range(*, ranges: dict[str, ColorRange], color: str, hp: HysteresisParams) -> ColorRange:
     """``color``'s range loosened for blob growth (:class:`HysteresisParams`)."""
     r = ranges[color]
@@ -1247,6 +1283,9 @@ class MarkerDetector:
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
             clipped = None
+        if hp.enabled:
+            loose_ranges = {c: _growth_range(ranges=self.thresholds.blob, color=c, hp=hp) for c in region.colors}
+            loose_masks = _channel_masks(h=hue, c=sat, v=val, ranges=loose_ranges)
         for color in region.colors:
             cal = self.thresholds.blob[color]
             if not hp.enabled:
@@ -1259,14 +1298,12 @@ class MarkerDetector:
                 continue
             # Every mask below lies inside the loose one (a wider hue range, a lower chroma, the same V floor):
             # its bounding box, padded past the seed erosion's reach, holds all of this colour's work.
-            loose_range = _growth_range(ranges=self.thresholds.blob, color=color, hp=hp)
-            loose_hue = cv2.LUT(hue, _hue_lut(loose_range))
-            loose = _channel_mask(h=hue, c=sat, v=val, rng_=loose_range, hue_in=loose_hue)
+            loose_range, loose = loose_ranges[color], loose_masks[color]
             box = _crop_around(loose, pad_px=CROP_PAD_PX)
             if box is None:
                 continue
             ys, xs, origin = box
-            h_c, c_c, v_c, loose_hue, loose = hue[ys, xs], sat[ys, xs], val[ys, xs], loose_hue[ys, xs], loose[ys, xs]
+            h_c, c_c, v_c, loose = hue[ys, xs], sat[ys, xs], val[ys, xs], loose[ys, xs]
             # the masks from shared planes (bit-identical to _channel_mask of each range)
             chroma_ok = _at_least(c_c, cal.sat_min)
             cal_hue = cv2.LUT(h_c, _hue_lut(cal))
@@ -1277,7 +1314,7 @@ class MarkerDetector:
             if clipped is not None:
                 # where the paint's own channel clips, the others still rise with exposure and the hue drifts
                 # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
-                extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped[ys, xs])
+                extra = cv2.bitwise_and(cv2.bitwise_and(cv2.LUT(h_c, _hue_lut(loose_range)), chroma_ok), clipped[ys, xs])
                 if cal.val_min > hp.clipped_val_dn:
                     extra = cv2.bitwise_and(extra, _at_least(v_c, cal.val_min))
                 seed_mask = cv2.bitwise_or(seed_mask, extra)
