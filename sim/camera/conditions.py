@@ -749,13 +749,11 @@ class ImagingPipeline:
         """Largest image motion (pixels) between the start and the end of the exposure."""
         return float(self.blur_fields(state=state)[2].max())
 
-    def _buffer(self, name: str, *, channels: int, dtype=np.float32, size: tuple[int, int] | None = None) -> np.ndarray:
-        """An (H, W, channels) work array kept between frames (fresh ones cost page faults); ``size`` = (W', H')
-        for another than the image's."""
+    def _buffer(self, name: str, *, channels: int, dtype=np.float32) -> np.ndarray:
+        """An (H, W, channels) work array of the image's size, kept between frames (fresh ones cost page faults)."""
         buf = self._buffers.get(name)
         if buf is None:
-            w, h = size or (self.camera.width_px, self.camera.height_px)
-            buf = np.empty((h, w, channels), dtype=dtype)
+            buf = np.empty((self.camera.height_px, self.camera.width_px, channels), dtype=dtype)
             self._buffers[name] = buf
         return buf
 
