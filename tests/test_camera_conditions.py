@@ -237,6 +237,16 @@ def _direct_blur(pipeline, lin, *, state, samples: int) -> np.ndarray:
     return acc / samples
 
 
+def _blur_against_direct(pipe, lin, *, state, plan=None) -> tuple[np.ndarray, np.ndarray]:
+    """The pipeline's blur of the linear frame and its absolute difference from the direct 64-sample average,
+    both encoded (float64); the difference without the border strip of one blur length, where the doubling
+    replicates the border differently."""
+    fast = encode_linear(pipe._motion_blur(lin.copy(), plan=plan or pipe._blur_plan(state=state))).astype(np.float64)
+    ref = encode_linear(_direct_blur(pipe, lin, state=state, samples=64)).astype(np.float64)
+    m = int(math.ceil(pipe.blur_extent_px(state=state)))
+    return fast, np.abs(fast - ref)[m:-m, m:-m]
+
+
 @pytest.mark.parametrize("q_radps", [0.0, 0.5])
 def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps):
     scenario, renderer, state, base = rig
@@ -244,13 +254,10 @@ def test_camera_motion_blur_by_doubling_matches_the_direct_average(rig, q_radps)
     pipe = renderer.pipeline
     lin = cv2.LUT(base.image_rgb, srgb_decode_lut())
     extent = pipe.blur_extent_px(state=moving)
-    bands = pipe.blur_levels(pipe.blur_fields(state=moving)[2])
+    bands = pipe.blur_levels(pipe.blur_row_bound_px(state=moving))
     assert 2 ** len(bands) >= extent                  # the most-moving rows get at most 1 px between samples
     assert all(a0 <= a1 and b1 <= b0 for (a0, b0), (a1, b1) in zip(bands, bands[1:]))   # nested levels
-    fast = encode_linear(pipe._motion_blur(lin.copy(), plan=pipe._blur_plan(state=moving))).astype(np.float64)   # blurs in place
-    ref = encode_linear(_direct_blur(pipe, lin, state=moving, samples=64)).astype(np.float64)
-    m = int(math.ceil(extent))                       # the border strip, where the doubling replicates differently
-    err = np.abs(fast - ref)[m:-m, m:-m]
+    fast, err = _blur_against_direct(pipe, lin, state=moving)
     # measured at 320x240: mean 0.11 (q = 0) and 0.21 (q = 0.5) levels of 255, 99th percentile 1 and 3,
     # against a blur that moves the frame by 0.7 and 2.5 levels on average
     assert err.mean() < 0.5
@@ -269,10 +276,7 @@ def test_camera_motion_blur_across_a_rolled_horizon_matches_the_direct_average(r
     lin = cv2.LUT(renderer.render(rolling, conditions=()).image_rgb, srgb_decode_lut())
     plan = pipe._blur_plan(state=rolling)
     assert [kind for *_, kind in plan.split] == ["sky", "mixed", "ground"]
-    fast = encode_linear(pipe._motion_blur(lin.copy(), plan=plan)).astype(np.float64)
-    ref = encode_linear(_direct_blur(pipe, lin, state=rolling, samples=64)).astype(np.float64)
-    m = int(math.ceil(pipe.blur_extent_px(state=rolling)))
-    err = np.abs(fast - ref)[m:-m, m:-m]
+    fast, err = _blur_against_direct(pipe, lin, state=rolling, plan=plan)
     # measured at 320x240: mean 0.23 levels of 255, 99th percentile 3, against a blur that moves 1.9 on average
     assert err.mean() < 0.5
     assert np.percentile(err, 99) <= 8.0

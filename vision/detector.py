@@ -1314,7 +1314,8 @@ class MarkerDetector:
             if clipped is not None:
                 # where the paint's own channel clips, the others still rise with exposure and the hue drifts
                 # toward the neighbouring secondary: there the loose hue range, with the calibrated chroma, seeds
-                extra = cv2.bitwise_and(cv2.bitwise_and(cv2.LUT(h_c, _hue_lut(loose_range)), chroma_ok), clipped[ys, xs])
+                loose_hue = cv2.LUT(h_c, _hue_lut(loose_range))
+                extra = cv2.bitwise_and(cv2.bitwise_and(loose_hue, chroma_ok), clipped[ys, xs])
                 if cal.val_min > hp.clipped_val_dn:
                     extra = cv2.bitwise_and(extra, _at_least(v_c, cal.val_min))
                 seed_mask = cv2.bitwise_or(seed_mask, extra)

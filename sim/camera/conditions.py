@@ -567,7 +567,7 @@ class ImagingPipeline:
         Sampled so that ``cv2.resize(coarse, (W, H), INTER_LINEAR)`` interpolates
         a function of them back onto the full-resolution pixel centres.
         ``pad_cells`` more cells on every side (i = -pad_cells .. wc + pad_cells - 1)
-        reach past the image border (see :meth:`blur_fields`).
+        reach past the image border (see :meth:`blur_row_bound_px`).
         """
         hc, wc = self.camera.height_px // step_px, self.camera.width_px // step_px
         return ((np.arange(-pad_cells, wc + pad_cells) + 0.5) * step_px,
@@ -720,17 +720,13 @@ class ImagingPipeline:
         z = np.maximum(x0[..., 2], 1e-9)
         return x0[..., 0] / z - 0.5, x0[..., 1] / z - 0.5
 
-    def blur_fields(self, *, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The exposure's sweep, on the padded coarse grid.
-
-        Returns M and D = B - A, two (hc', wc', 2) float32 fields (pixel-index units, x then y) on the
-        :meth:`_coarse_pixels` grid padded by MOTION_GRID_PAD_CELLS cells, where A and B are where a pixel
-        looks at the start and at the end of the exposure (:meth:`warp_to_mid_exposure`) and M = (A + B) / 2
-        is where it looks at mid-exposure; and an (H,) bound on |D| per image row (the larger of the two
-        coarse rows around it: interpolation does not exceed it).
-
-        The blur itself resamples along exact homographies (:meth:`_blur_plan`); these fields give its
-        per-row bound (:meth:`blur_levels`) and the extent (:meth:`blur_extent_px`).
+    def blur_row_bound_px(self, *, state) -> np.ndarray:
+        """(H,) bound on the exposure's sweep |D| = |B - A| per image row (pixels), where A and B are where a pixel
+        looks at the start and at the end of the exposure (:meth:`warp_to_mid_exposure`), taken on the
+        :meth:`_coarse_pixels` grid padded by MOTION_GRID_PAD_CELLS cells: the larger of the two coarse rows around
+        the image row (interpolation between them does not exceed it).  It sets each row's levels
+        (:meth:`blur_levels`) and the extent (:meth:`blur_extent_px`); the blur itself resamples along exact
+        homographies (:meth:`_blur_plan`).
         """
         half = self.imaging.motion_blur_exposure_s / 2.0
         ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
@@ -738,16 +734,14 @@ class ImagingPipeline:
         s = MOTION_GRID_PX
         gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5   # pixel-index units, padded
         h = self.camera.height_px
-        mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1).astype(np.float32)
-        sweep = np.stack([bx - ax, by - ay], axis=-1).astype(np.float32)
-        coarse_row = np.sqrt(np.max(sweep[..., 0] ** 2 + sweep[..., 1] ** 2, axis=1))
+        dx, dy = (bx - ax).astype(np.float32), (by - ay).astype(np.float32)
+        coarse_row = np.sqrt(np.max(dx ** 2 + dy ** 2, axis=1))
         below = np.searchsorted(gy, np.arange(h), side="right") - 1        # padded coarse row at or above
-        row_bound = np.maximum(coarse_row[below], coarse_row[below + 1])
-        return mid, sweep, row_bound
+        return np.maximum(coarse_row[below], coarse_row[below + 1])
 
     def blur_extent_px(self, *, state) -> float:
         """Largest image motion (pixels) between the start and the end of the exposure."""
-        return float(self.blur_fields(state=state)[2].max())
+        return float(self.blur_row_bound_px(state=state).max())
 
     def _buffer(self, name: str, *, channels: int, dtype=np.float32) -> np.ndarray:
         """An (H, W, channels) work array of the image's size, kept between frames (fresh ones cost page faults)."""
@@ -781,7 +775,7 @@ class ImagingPipeline:
         out(x) = 2**-L sum_j I(H(s_j T) x),   s_j = (j + 1/2) 2**-L - 1/2,   j = 0 .. 2**L - 1
 
         (H(t): where the image t off mid-exposure sees the mid image, :meth:`warp_to_mid_exposure`; to the
-        first order in the motion M(x) + s_j D(x), the sweep of :meth:`blur_fields`.)
+        first order in the motion M(x) + s_j D(x): M = (A + B) / 2, D = B - A, :meth:`blur_row_bound_px`.)
 
         A box of 2**L samples is the convolution of L two-sample boxes with
         offsets D/2, D/4, ..., D/2**L: the first level averages two resamplings
@@ -834,7 +828,7 @@ class ImagingPipeline:
         return levels
 
     def _blur_plan(self, *, state) -> BlurPlan | None:
-        """The resamplings of :meth:`_doubling` for the state's sweep (:meth:`blur_fields`, :meth:`blur_levels`),
+        """The resamplings of :meth:`_doubling` for the state's sweep (:meth:`blur_row_bound_px`, :meth:`blur_levels`),
         None if nothing moves enough to blur.
 
         Each is a pair of homographies (ground, sky) from the pixel-index coordinates of the outer band's rows
@@ -848,8 +842,7 @@ class ImagingPipeline:
         exposure_s = self.imaging.motion_blur_exposure_s
         if exposure_s <= 0.0:
             return None
-        row_bound = self.blur_fields(state=state)[2]
-        bands = self.blur_levels(row_bound)
+        bands = self.blur_levels(self.blur_row_bound_px(state=state))
         if not bands:
             return None
         (a, b) = bands[0]
@@ -904,7 +897,6 @@ class ImagingPipeline:
         w = self.camera.width_px
         flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
         H_ground, H_sky = homographies
-        mixed_from = next((lo for lo, _, kind in plan.split if kind == "mixed"), 0)
         for lo, hi, kind in plan.split:
             s, e = max(lo, r0), min(hi, r1)
             if s >= e:
@@ -917,7 +909,7 @@ class ImagingPipeline:
                 sky = self._buffer(f"sky_{src.dtype.name}", channels=src.shape[2], dtype=src.dtype)[:e - s]
                 cv2.warpPerspective(src, H_sky @ roi, (w, e - s), dst=sky, flags=flags,
                                     borderMode=cv2.BORDER_REPLICATE)
-                np.copyto(out, sky, where=plan.sky_mask[s - mixed_from:e - mixed_from])
+                np.copyto(out, sky, where=plan.sky_mask[s - lo:e - lo])     # the mask's row 0 is the mixed run's lo
 
     def _doubling(self, rgba: np.ndarray, *, plan: BlurPlan) -> np.ndarray:
         """The recursive doubling of :meth:`_motion_blur` on a 4-channel image of any depth (float32 radiance
