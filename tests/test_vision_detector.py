@@ -576,3 +576,34 @@ def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not()
         assert dets == [] and rejected.get("grown_contrast") == 1, (dets, rejected)
         light = _washed_out_disc(seed=seed, paint=False)
         assert with_band.detect(light) == [] and without.detect(light) == []
+
+
+def test_frame_surround_finds_veiled_markers_next_to_the_ones_found():
+    """Under glare and lens flare the search relative to the surround (FrameSurroundParams) adds markers the colour
+    masks missed next to those they found, centred on them, and no false detection."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    with_it = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
+        DetectorParams().frame_surround, enabled=False)))
+    found = {"with": 0, "without": 0}
+    false = {"with": 0, "without": 0}
+    errors = []
+    for condition in ("glare", "lens_flare"):
+        for seed in range(1000, 1012):
+            p = synth_photo(np.random.default_rng(seed), condition=condition, scene="paper")
+            for name, det in (("with", with_it), ("without", without)):
+                dets = det.detect(p.image_rgb)
+                s = score_image(dets, p.markers)
+                found[name] += sum(s.found)
+                false[name] += s.n_false_positives
+                if name == "with":
+                    for d in dets:
+                        if d.score == det.params.frame_surround.score:
+                            t = next(t for t in p.markers if t.color == d.color)
+                            errors.append(math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px)
+    # measured: 72 against 66 of the 96 markers, no false detection either way, centres 0.05-0.37 semi-majors off
+    assert found["with"] >= found["without"] + 4, found
+    assert false["with"] <= false["without"], false
+    assert errors and max(errors) < 0.5, errors

@@ -40,8 +40,9 @@ Procedure (reproducible: fixed seeds, printed summary):
    to a blob, and its floors lost markers (blue 94 found 27 fewer of the
    bench's 300 paper-geometry images than 40; see vision/README.md).
 4. Blob pipeline, chroma floor, per colour, from detections: the detector
-   (``vision.detector.MarkerDetector`` with its default parameters, V floor
-   0) runs on every calibration image with each colour's chroma floor at
+   (``vision.detector.MarkerDetector`` with its default parameters but
+   the search relative to the surround off, :func:`mask_detector`; V floor 0)
+   runs on every calibration image with each colour's chroma floor at
    each value of ``chroma_grid``; each source's recall curve (markers found /
    markers required, ``vision.evaluate``) is smoothed by a moving mean over
    ``recall_smoothing`` grid steps, and its plateau is the run of grid
@@ -100,8 +101,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, ColorRange, ColorThresholds, MarkerDetector,
-                             PaperColorRange, color_features, normalized_rgb)
+from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, ColorRange, ColorThresholds, DetectorParams,
+                             MarkerDetector, PaperColorRange, color_features, normalized_rgb)
 
 
 @dataclass(frozen=True)
@@ -378,11 +379,27 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
     return out, curves
 
 
+def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
+    """The detector the detection curves and the hue widening score: the default one with ``thresholds`` and
+    without the search relative to the surround around the markers found (``FrameSurroundParams``).
+
+    The thresholds set the colour masks, which must work at every range; that search only takes markers of 6 px
+    and more next to others found.  Scored with it, the calibration credits it with the large markers at the
+    edges of a range and narrows the ranges the far markers need (green 73-121 -> 73-113, red 244-10 -> 248-10,
+    floors +2; the closed loop then acquired occluded_low_exposure and occluded_dark_gradient at 476-478 m
+    instead of 575 m), and it couples the colours (its box follows every colour's detections), where one pass
+    must score each colour by its own range alone."""
+    params = DetectorParams()
+    return MarkerDetector(thresholds=thresholds,
+                          params=dataclasses.replace(params, frame_surround=dataclasses.replace(
+                              params.frame_surround, enabled=False)))
+
+
 def _score_set(images: dict[str, list], thresholds: ColorThresholds) -> dict[str, dict[str, tuple[int, int, int]]]:
     """Per colour and source: (markers found, false detections, markers required) of the blob detector with
     ``thresholds`` over the ``(image, truths)`` pairs of each source."""
     from vision.evaluate import score_image
-    det = MarkerDetector(thresholds=thresholds)
+    det = mask_detector(thresholds)
     out: dict = {c: {} for c in COLORS}
     for src, pairs in images.items():
         found, false, required = dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0), dict.fromkeys(COLORS, 0)
@@ -468,6 +485,7 @@ def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) ->
 
 
 THRESHOLD_KEYS = ("hue_lo", "hue_hi", "sat_min", "val_min")
+
 
 
 def run(params: CalibrationParams) -> dict:

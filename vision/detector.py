@@ -33,6 +33,8 @@ written by ``python -m vision.calibrate``):
       gave a blob for is looked for once more by its colour relative to its
       surround (linear radiance minus the local median), where an additive
       cast such as a lens-flare ghost cancels (:class:`SurroundParams`).
+    * Without predictions, a colour no blob was found for is looked for the
+      same way around the markers that were found (:class:`FrameSurroundParams`).
 """
 from __future__ import annotations
 
@@ -365,6 +367,57 @@ class SurroundParams:
 
 
 @dataclass(frozen=True)
+class FrameSurroundParams:
+    """A colour the whole-frame search found no blob for, looked for once more by its colour relative to its
+    surround (the d of :class:`SurroundParams`) over the whole frame: plain photographs and acquisition, where no
+    marker is predicted.  A glare veil or a lens-flare ghost over a marker lifts and tints it and its ground
+    alike: the pixel's own hue leaves the colour's range or its chroma falls under the floor, while d keeps the
+    paint's (generator paper sets, seeds 0-2: 108 of 159 missed markers lay under glare or flare, and d had the
+    paint's hue for about half of them).
+
+    The surround L_s is the per-channel median over a square of ``downsample`` x ``median_px`` pixels (120 px),
+    taken on the frame shrunk ``downsample`` times and scaled back up (a marker of the paper's geometry, 30-50 px
+    across, covers less than half of it).  A pixel belongs to a colour where d has the colour's calibrated hue,
+    a chroma of ``chroma_noise_k`` times its robust noise over the frame and at least ``min_chroma_lin``, and
+    one channel above and one below zero by ``sign_frac`` of the chroma (as :class:`SurroundParams`).  Its
+    connected components are tested as the blob pipeline's blobs (size, fill, axis ratio, not box-like, not cut
+    by the border; the expected ground-disc shape where the camera and attitude are known) and must stand out of
+    a ring of ``ring_px`` around them: their mean chroma of d at least ``min_chroma_k`` times the threshold,
+    ``min_ring_contrast_k`` times it above the ring's mean and ``min_ring_ratio`` times the ring's mean (the
+    surround's median follows a large tinted region such as grass only in part, so its edges leave weaker,
+    ragged blobs with a tinted ring).  Of a colour's passing blobs the one of most chroma is kept, one per colour.
+    Only around markers already found (``reach_radii``): the layout puts the others there, and a frame in which
+    nothing was found (no marker in view, or the far approach) is not searched: over whole frames, 160
+    marker-free generator images gained 3 false detections (horizons, terrain edges), and the search took 5-7 ms
+    a frame.  Limits read off the generator's paper
+    and approach sets, seeds 0-2, with seeds 3-4 and marker-free images held out (vision/README.md, item 14).
+    """
+
+    enabled: bool = True
+    reach_radii: float = 8.0        # the search box: the markers found (at least one) and this many of their
+                                    # largest semi-major axis around them, where the layout puts the others (inf: the
+                                    # whole frame, markers found or not)
+    downsample: int = 8             # the surround's median is taken on the frame shrunk this many times (range 2-16)
+    median_px: int = 15             # ... over this many of its pixels square (odd, range 3-31)
+    chroma_noise_k: float = 5.0     # chroma of d at least this many times its robust noise over the frame (on
+                                    # every noise_row_step-th row) ...
+    min_chroma_lin: float = 0.03    # ... and at least this much linear radiance (white: 1; range 0-1)
+    sign_frac: float = 0.15         # one channel of d above +sign_frac x its chroma and another below (range 0-0.5)
+    min_area_px: int = 20           # px, a blob at least this many pixels ...
+    min_semi_major_px: float = 6.0  # ... and this semi-major axis (range 0-50): the surround's square must be
+                                    # much larger than the marker
+    fill_lo: float = 0.80           # area / (pi a b) at least this (range 0.5-1; the blob pipeline's fill_hi above):
+                                    # the edges of tinted regions leave ragged blobs (approach sets: 0.72-0.87,
+                                    # markers 0.8-0.97)
+    ring_px: int = 7                # px, range 1-16: the ring the blob must stand out of ...
+    min_chroma_k: float = 3.0       # ... its mean chroma of d at least this many times the pixel threshold ...
+    min_ring_contrast_k: float = 1.5  # ... this many times the threshold above the ring's mean ...
+    min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10)
+    score: float = 0.3              # the detection's score (normal detections score 0.5-1)
+    noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
+
+
+@dataclass(frozen=True)
 class CentreBiasParams:
     """How far a tracked blob's centre may lie off its marker's because part of the marker is hidden.
 
@@ -403,6 +456,7 @@ class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
     surround: SurroundParams = field(default_factory=SurroundParams)
+    frame_surround: FrameSurroundParams = field(default_factory=FrameSurroundParams)
     centre_bias: CentreBiasParams = field(default_factory=CentreBiasParams)
     split: SplitParams = field(default_factory=SplitParams)
     fringe: FringeParams = field(default_factory=FringeParams)
@@ -840,6 +894,64 @@ def _decode_lut() -> np.ndarray:
     return lut
 
 
+def _surround_difference(lin: np.ndarray, surround_lin: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """d = L - L_s (int16 linear radiance in SURROUND_LEVELS, per channel; :class:`SurroundParams`), its largest
+    and smallest channel and its chroma (largest - smallest)."""
+    d = cv2.subtract(lin, surround_lin)
+    r, g, b = (cv2.extractChannel(d, i) for i in range(3))
+    d_max, d_min = cv2.max(cv2.max(r, g), b), cv2.min(cv2.min(r, g), b)
+    return d, d_max, d_min, cv2.subtract(d_max, d_min)
+
+
+def _difference_noise(chroma: np.ndarray, *, row_step: int = 1) -> float:
+    """Robust noise of a chroma plane: 1.4826 MAD of its horizontal differences (every ``row_step``-th row)
+    / sqrt 2, in the plane's levels."""
+    rows = chroma[::row_step]
+    return 1.4826 * float(np.median(cv2.absdiff(rows[:, 1:], rows[:, :-1]))) / math.sqrt(2.0)
+
+
+def _paint_pixels(*, d: np.ndarray, d_max: np.ndarray, d_min: np.ndarray, chroma: np.ndarray, threshold: float,
+                  sign_frac: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pixels (rows, columns) where d could be paint -- a chroma of at least ``threshold`` (levels), one
+    channel above +sign_frac x its chroma and another below -sign_frac x it (paint adds and absorbs) -- and the
+    hue of d there (int, the 0-255 scale of the calibrated ranges).
+
+    The hue is that of d - min(d) >= 0 (a common offset of the channels leaves the hue), in degrees, taken to the
+    0-255 scale as OpenCV's 8-bit HSV_FULL rounds it (360 degrees wrap to 0); computed for those pixels only."""
+    ok = cv2.compare(chroma, threshold, cv2.CMP_GE)
+    above = cv2.addWeighted(d_max, 1.0, chroma, -sign_frac, 0.0, dtype=cv2.CV_32F)      # d_max - f chroma
+    below = cv2.addWeighted(d_min, 1.0, chroma, sign_frac, 0.0, dtype=cv2.CV_32F)       # d_min + f chroma
+    ok = cv2.bitwise_and(ok, cv2.bitwise_and(cv2.compare(above, 0.0, cv2.CMP_GE), cv2.compare(below, 0.0, cv2.CMP_LE)))
+    ys, xs = np.nonzero(ok)
+    if ys.size == 0:
+        return ys, xs, np.zeros(0, np.int32)
+    px = d[ys, xs].astype(np.float32) - d_min[ys, xs][:, None]
+    hue_deg = cv2.cvtColor(px.reshape(-1, 1, 3), cv2.COLOR_RGB2HSV)[:, 0, 0]
+    return ys, xs, np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
+
+
+def _paint_mask(shape: tuple[int, int], pixels: tuple[np.ndarray, np.ndarray, np.ndarray], rng_: "ColorRange"
+                ) -> np.ndarray:
+    """(H, W) uint8 0/1 of shape ``shape``: the :func:`_paint_pixels` whose hue lies in ``rng_``."""
+    ys, xs, hue = pixels
+    inside = _hue_lut(rng_)[hue] > 0
+    mask = np.zeros(shape, np.uint8)
+    mask[ys[inside], xs[inside]] = 1
+    return mask
+
+
+SURROUND_LEVELS = 4096   # the surround difference's linear radiance in int16 levels (white: 4096)
+
+
+@cache
+def _decode_lut16() -> np.ndarray:
+    """(256,) int16 linear radiance of each 8-bit code in SURROUND_LEVELS (:func:`_decode_lut` rounded), read-only."""
+    lut = np.rint(_decode_lut().astype(np.float64) * SURROUND_LEVELS).astype(np.int16)
+    lut.flags.writeable = False
+    return lut
+
+
 @cache
 def _hue_lut(rng_: ColorRange) -> np.ndarray:
     """(256,) uint8, read-only (one table per range, shared): 255 for the hues inside ``rng_``, else 0."""
@@ -957,6 +1069,18 @@ def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) 
 VEIL_CROP_PAD_BLOCKS = 2   # the veil blend's crop: open blocks and two more around (bilinear upsampling reaches one)
 CROP_PAD_PX = 2   # a colour's crop reaches this far past its mask's bounding box: a mask pixel on the crop's
                   # edge would keep its 3x3 seed core (erosion reads outside as set), one pixel off it does not
+
+
+def _span_within(lo: int, hi: int, *, size: int, limit: int) -> tuple[int, int]:
+    """[lo, hi) widened about its middle to at least ``size`` and moved (then clipped) to lie inside [0, limit)."""
+    if hi - lo < size:
+        lo -= (size - (hi - lo)) // 2
+        hi = lo + size
+    if lo < 0:
+        lo, hi = 0, hi - lo
+    if hi > limit:
+        lo, hi = lo - (hi - limit), limit
+    return max(lo, 0), min(hi, limit)
 
 
 def _crop_around(mask: np.ndarray, *, pad_px: int) -> tuple[slice, slice, tuple[int, int]] | None:
@@ -1336,6 +1460,13 @@ class MarkerDetector:
             for _ in fringes:
                 count("fringe")
             found = [d for d in found if id(d) not in fringes]
+        missing = tuple(c for c in region.colors if not any(d.color == c for d in found))
+        if self.params.frame_surround.enabled and not region.predicted and missing:
+            rescued = self._frame_surround_rescue(img, colors=missing, found=found, camera=camera,
+                                                  R_cam_to_runway=R_cam_to_runway, t_s=t_s)
+            for _ in range(len(missing) - len(rescued)):
+                count("frame_surround")        # a colour not found relative to the surround either
+            found.extend(rescued)
         if self.params.surround.enabled and camera is not None and R_cam_to_runway is not None:
             for pred, half_px in region.predicted:
                 if pred.radius_px < self.params.surround.min_radius_px or any(
@@ -1368,23 +1499,13 @@ class MarkerDetector:
         if X1 - X0 < 3 or Y1 - Y0 < 3:
             return None
         crop = np.ascontiguousarray(img[Y0:Y1, X0:X1])
-        decode = _decode_lut()
-        d = cv2.subtract(cv2.LUT(crop, decode), cv2.LUT(cv2.medianBlur(crop, k), decode))
-        r, g, b = (cv2.extractChannel(d, i) for i in range(3))
-        d_max, d_min = cv2.max(cv2.max(r, g), b), cv2.min(cv2.min(r, g), b)
-        chroma = cv2.subtract(d_max, d_min)
+        decode = _decode_lut16()
+        d, d_max, d_min, chroma = _surround_difference(cv2.LUT(crop, decode), cv2.LUT(cv2.medianBlur(crop, k), decode))
         if chroma.shape[1] < 2:
             return None
-        noise = 1.4826 * float(np.median(np.abs(np.diff(chroma, axis=1)))) / math.sqrt(2.0)
-        # hue of d: that of d - min(d) >= 0 (a common offset of the channels leaves the hue), in degrees, to the
-        # 0-255 scale of the calibrated ranges as OpenCV's 8-bit HSV_FULL rounds it (360 degrees wrap to 0)
-        hue_deg = cv2.cvtColor(cv2.subtract(d, cv2.merge([d_min, d_min, d_min])), cv2.COLOR_RGB2HSV)[..., 0]
-        hue = np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
-        cal = self.thresholds.blob[pred.color]
-        in_hue = _hue_lut(cal)[hue] > 0
-        thr = max(sp.chroma_noise_k * noise, sp.min_chroma_lin)
-        mask = (in_hue & (chroma >= thr) & (d_max >= sp.sign_frac * chroma)
-                & (d_min <= -sp.sign_frac * chroma)).astype(np.uint8)
+        thr = max(sp.chroma_noise_k * _difference_noise(chroma), sp.min_chroma_lin * SURROUND_LEVELS)
+        pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=sp.sign_frac)
+        mask = _paint_mask(chroma.shape, pixels, self.thresholds.blob[pred.color])
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         best, best_mass = None, 0.0
         for i in range(1, n):
@@ -1416,6 +1537,97 @@ class MarkerDetector:
         sm, sn, angle = self._shape_sigmas(shape=at, area_px2=area, angle_rad=ang, radius_px=pred.radius_px)
         return MarkerDetection(color=pred.color, u_px=u, v_px=v, radius_px=float(a), score=sp.score, t_s=t_s,
                                shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle)
+
+    def _frame_surround_rescue(self, img: np.ndarray, *, colors: tuple[str, ...], found: list[MarkerDetection],
+                               camera, R_cam_to_runway: np.ndarray | None, t_s: float) -> list[MarkerDetection]:
+        """At most one blob of each of ``colors`` relative to its surround in the frame ``img`` around the
+        detections ``found`` (:class:`FrameSurroundParams`); blobs centred on one of them are skipped."""
+        fp, bp = self.params.frame_surround, self.params.blob
+        FH, FW = img.shape[:2]
+        k = fp.downsample
+        side = k * fp.median_px                 # the surround's square, the frame's pixels
+        if FW < side or FH < side:
+            return []                           # the frame is smaller than the surround's square
+        # the search box: around the markers found, where the layout puts the others
+        bx0, by0, bx1, by1 = 0, 0, FW, FH
+        if math.isfinite(fp.reach_radii):
+            if not found:
+                return []
+            reach = fp.reach_radii * max(o.radius_px for o in found)
+            bx0, bx1 = int(min(o.u_px for o in found) - reach), int(math.ceil(max(o.u_px for o in found) + reach))
+            by0, by1 = int(min(o.v_px for o in found) - reach), int(math.ceil(max(o.v_px for o in found) + reach))
+            bx0, bx1 = _span_within(bx0, bx1, size=side, limit=FW)
+            by0, by1 = _span_within(by0, by1, size=side, limit=FH)
+        found = [dataclasses.replace(o, u_px=o.u_px - bx0, v_px=o.v_px - by0) for o in found]
+        img = img[by0:by1, bx0:bx1]
+        h, w = img.shape[:2]
+        decode = _decode_lut16()
+        small = cv2.resize(img, (w // k, h // k), interpolation=cv2.INTER_AREA)
+        surround = cv2.resize(cv2.LUT(cv2.medianBlur(small, fp.median_px), decode), (w, h),
+                              interpolation=cv2.INTER_LINEAR)
+        d, d_max, d_min, chroma = _surround_difference(cv2.LUT(img, decode), surround)
+        thr = max(fp.chroma_noise_k * _difference_noise(chroma, row_step=fp.noise_row_step),
+                  fp.min_chroma_lin * SURROUND_LEVELS)
+        pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
+        m, r = bp.border_margin_px, fp.ring_px            # a blob cut by the box is skipped too
+        min_area, max_area = fp.min_area_px, bp.max_area_frac * FW * FH
+        out: list[MarkerDetection] = []
+        for color in colors:
+            mask = _paint_mask((h, w), pixels, self.thresholds.blob[color])
+            box = _crop_around(mask, pad_px=1)
+            if box is None:
+                continue
+            rows, cols, (ox, oy) = box
+            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask[rows, cols], connectivity=8)
+            stats[:, 0] += ox
+            stats[:, 1] += oy
+            x, y, bw_all, bh_all, area_all = stats.T
+            keep = (area_all >= min_area) & (area_all <= max_area)
+            keep &= (x >= m) & (y >= m) & (x + bw_all <= w - m) & (y + bh_all <= h - m)
+            keep[0] = False                     # the background
+            best, best_mass = None, 0.0
+            for i in np.flatnonzero(keep):
+                bx, by, bw, bh, area = (int(v) for v in stats[i])
+                blob = (labels[by - oy:by - oy + bh, bx - ox:bx - ox + bw] == i).astype(np.uint8)
+                ell = _moment_ellipse(cv2.moments(blob, binaryImage=True))
+                if ell is None:
+                    continue
+                ex, ey, a, b, ang = ell
+                if (a < fp.min_semi_major_px or not (fp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi)
+                        or b / a < bp.min_axis_ratio):
+                    continue
+                if b >= bp.min_rect_minor_px:
+                    cnt = max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
+                    (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
+                    if area / ((rw + 1.0) * (rh + 1.0)) > bp.max_rect_like:
+                        continue
+                u, v = ex + bx + 0.5, ey + by + 0.5
+                if any(math.hypot(u - o.u_px, v - o.v_px) <= o.radius_px for o in found):
+                    continue                    # on a marker of another colour
+                if camera is not None and R_cam_to_runway is not None and self._ellipse_mismatch(
+                        shape=expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u + bx0,
+                                                     v_px=v + by0),
+                        a=a, b=b, ang=ang, radius_px=None, a_size=a):
+                    continue
+                X0, Y0, X1, Y1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
+                inner = np.zeros((Y1 - Y0, X1 - X0), np.uint8)
+                inner[by - Y0:by - Y0 + bh, bx - X0:bx - X0 + bw] = blob
+                ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
+                c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
+                c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
+                if (c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr
+                        or c_in < fp.min_ring_ratio * c_ring):
+                    continue
+                if c_in * area > best_mass:
+                    best, best_mass = (bx, by, blob, (u, v), a), c_in * area
+            if best is None:
+                continue
+            bx, by, blob, centre, a = best
+            u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]], blob=blob,
+                                             base=0.0, origin=(bx, by), fallback=centre)
+            out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a), score=fp.score,
+                                       t_s=t_s))
+        return out
 
     @staticmethod
     def _test_contours(mask: np.ndarray, *, origin: tuple[int, int], test, color: str, reject) -> None:
