@@ -520,15 +520,14 @@ def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
 
 def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
     """The red marker and the reddish box in front of it form one blob that passes every test, centred on the
-    box; split at its own Otsu level (SplitParams.merged_*, off by default, here at the measured 40 levels),
-    the detection is the marker's visible part."""
+    box; split at its own Otsu level (SplitParams.merged_*, on by default at the measured 40 levels), the
+    detection is the marker's visible part."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
-    assert DetectorParams().split.merged_min_separation_dn == math.inf       # off by default (vision/README.md)
-    with_unmerge = MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), split=dataclasses.replace(DetectorParams().split, merged_min_separation_dn=40.0)))
-    without = MarkerDetector()
+    with_unmerge = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(
+        DetectorParams(), split=dataclasses.replace(DetectorParams().split, merged_min_separation_dn=math.inf)))
     for seed in range(2):
         img = _red_marker_behind_a_reddish_box(seed=seed)
         # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px

@@ -41,7 +41,7 @@ Procedure (reproducible: fixed seeds, printed summary):
    bench's 300 paper-geometry images than 40; see vision/README.md).
 4. Blob pipeline, chroma floor, per colour, from detections: the detector
    (``vision.detector.MarkerDetector`` with its default parameters but
-   the search relative to the surround off, :func:`mask_detector`; V floor 0)
+   the stages that repair large blobs off, :func:`mask_detector`; V floor 0)
    runs on every calibration image with each colour's chroma floor at
    each value of ``chroma_grid``; each source's recall curve (markers found /
    markers required, ``vision.evaluate``) is smoothed by a moving mean over
@@ -93,6 +93,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 import warnings
 from dataclasses import dataclass
@@ -380,19 +381,23 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
 
 
 def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
-    """The detector the detection curves and the hue widening score: the default one with ``thresholds`` and
-    without the search relative to the surround around the markers found (``FrameSurroundParams``).
+    """The detector the detection curves and the hue widening score: the default one with ``thresholds``, less the
+    two stages that repair large blobs after the masks -- the split of a passing blob merged with a patch of its
+    hue (``SplitParams.merged_min_separation_dn``) and the search relative to the surround around the markers
+    found (``FrameSurroundParams``).
 
-    The thresholds set the colour masks, which must work at every range; that search only takes markers of 6 px
-    and more next to others found.  Scored with it, the calibration credits it with the large markers at the
-    edges of a range and narrows the ranges the far markers need (green 73-121 -> 73-113, red 244-10 -> 248-10,
-    floors +2; the closed loop then acquired occluded_low_exposure and occluded_dark_gradient at 476-478 m
-    instead of 575 m), and it couples the colours (its box follows every colour's detections), where one pass
-    must score each colour by its own range alone."""
+    The thresholds set the colour masks, which must work at every range; those stages only take blobs of 40 px
+    (the split) or 6 px semi-major (the search) and more.  Scored with them, the calibration credits them with the
+    large markers at the edges of a range and widens or narrows the ranges that the far markers need: with the
+    search, green 73-121 -> 73-113, red 244-10 -> 248-10 and floors +2, after which the closed loop acquired
+    occluded_low_exposure and occluded_dark_gradient at 476-478 m instead of 575 m; with the split, blue hue_hi
+    185 -> 169, red hue_lo 244 -> 240 and red's floor 26 -> 24 (fourteenth session, vision/README.md item 12).  The
+    search also couples the colours (its box follows every colour's detections), where one pass must score each
+    colour by its own range alone."""
     params = DetectorParams()
-    return MarkerDetector(thresholds=thresholds,
-                          params=dataclasses.replace(params, frame_surround=dataclasses.replace(
-                              params.frame_surround, enabled=False)))
+    return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
+        params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf),
+        frame_surround=dataclasses.replace(params.frame_surround, enabled=False)))
 
 
 def _score_set(images: dict[str, list], thresholds: ColorThresholds) -> dict[str, dict[str, tuple[int, int, int]]]:

@@ -298,10 +298,9 @@ class SplitParams:
                                     # false parts had 2.7-3.5 px, the markers 4.9 px and up)
     min_score: float = 0.5          # 0-1: a passing part's MarkerDetection.score at least this (its shape and
                                     # contrast; false parts 0.21-0.49 but for two, markers 0.55-0.87 but for two)
-    merged_min_separation_dn: float = math.inf  # chroma levels (0-255; inf, the default: off; measured at 40): a
-                                    # blob that passed is split too where the means of its two Otsu classes lie this
-                                    # far apart ... (off until the calibration is stable with it: vision/README.md,
-                                    # Detector item 12)
+    merged_min_separation_dn: float = 40.0  # chroma levels (0-255; inf: off): a blob that passed is split too
+                                    # where the means of its two Otsu classes lie this far apart ... (vision/README.md,
+                                    # Detector item 12; the calibration scores the masks without it)
     merged_min_offset_major_frac: float = 0.5  # ... and the upper class's centroid lies this many of the blob's
                                     # semi-majors from its centre: a marker merged with a weaker patch of its
                                     # hue (seed 0 paper set: merged blobs 41-79 levels and 0.59-0.80; markers:
