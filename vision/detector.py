@@ -367,9 +367,9 @@ class SurroundParams:
 
 @dataclass(frozen=True)
 class FrameSurroundParams:
-    """A colour the whole-frame search found no blob for, looked for once more by its colour relative to its
-    surround (the d of :class:`SurroundParams`) over the whole frame: plain photographs and acquisition, where no
-    marker is predicted.  A glare veil or a lens-flare ghost over a marker lifts and tints it and its ground
+    """A colour the whole-frame search found no blob for (plain photographs and acquisition, where no marker is
+    predicted), looked for once more by its colour relative to its surround (the d of :class:`SurroundParams`)
+    around the markers that were found.  A glare veil or a lens-flare ghost over a marker lifts and tints it and its ground
     alike: the pixel's own hue leaves the colour's range or its chroma falls under the floor, while d keeps the
     paint's (generator paper sets, seeds 0-2: 108 of 159 missed markers lay under glare or flare, and d had the
     paint's hue for about half of them).
