@@ -1082,6 +1082,26 @@ def _span_within(lo: int, hi: int, *, size: int, limit: int) -> tuple[int, int]:
     return max(lo, 0), min(hi, limit)
 
 
+def _blob_ring(blob: np.ndarray, *, x: int, y: int, ring_px: int, w: int, h: int
+               ) -> tuple[tuple[int, int, int, int], np.ndarray, np.ndarray, np.ndarray]:
+    """The box (x0, y0, x1, y1) around ``blob`` (its bounding-box crop at (x, y) in a w x h plane) grown by
+    ``ring_px`` and clipped to the plane, and in that box the blob, the blob with its ring (dilated by ring_px)
+    and the ring alone, uint8 masks."""
+    x0, y0, x1, y1 = max(x - ring_px, 0), max(y - ring_px, 0), min(x + blob.shape[1] + ring_px, w), \
+        min(y + blob.shape[0] + ring_px, h)
+    inner = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    inner[y - y0:y - y0 + blob.shape[0], x - x0:x - x0 + blob.shape[1]] = blob
+    near = cv2.dilate(inner, np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8))
+    return (x0, y0, x1, y1), inner, near, near - inner
+
+
+def _rect_fill(contour: np.ndarray, area_px: float) -> float:
+    """A blob's share of its rotated bounding box (the contour's minimum-area rectangle grown by one pixel):
+    ellipse and half disc pi/4, rectangle 1."""
+    (_, _), (rw, rh), _ = cv2.minAreaRect(contour)
+    return area_px / ((rw + 1.0) * (rh + 1.0))
+
+
 def _crop_around(mask: np.ndarray, *, pad_px: int) -> tuple[slice, slice, tuple[int, int]] | None:
     """The rows and columns of ``mask``'s set pixels' bounding box grown by ``pad_px`` (clipped to the mask),
     and its top-left corner (x, y); None where no pixel is set."""
@@ -1238,8 +1258,7 @@ class MarkerDetector:
                 return False
             rect_fill = math.nan                # the blob's share of its rotated bounding box, where tested
             if b >= bp.min_rect_minor_px:
-                (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
-                rect_fill = area / ((rw + 1.0) * (rh + 1.0))
+                rect_fill = _rect_fill(cnt, area)
                 if rect_fill > bp.max_rect_like:
                     reject("rect_like")
                     return False
@@ -1270,12 +1289,7 @@ class MarkerDetector:
                 shape_sigmas = self._shape_sigmas(shape=shape, area_px2=area if quiet else area * (da * db) / (a * b),
                                                   angle_rad=ang, radius_px=region.radius_px(color))
             # chroma contrast against a ring around the blob
-            r = bp.ring_px
-            RX0, RY0, RX1, RY1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
-            inner = np.zeros((RY1 - RY0, RX1 - RX0), np.uint8)
-            inner[by - RY0:by - RY0 + bh, bx - RX0:bx - RX0 + bw] = blob
-            near = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8))     # the blob and its ring
-            ring = near - inner
+            (RX0, RY0, RX1, RY1), inner, near, ring = _blob_ring(blob, x=bx, y=by, ring_px=bp.ring_px, w=w, h=h)
             s_roi = sat[RY0:RY1, RX0:RX1]
             s_in = cv2.mean(s_roi, mask=inner)[0]
             s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
@@ -1557,7 +1571,6 @@ class MarkerDetector:
             by0, by1 = int(min(o.v_px for o in found) - reach), int(math.ceil(max(o.v_px for o in found) + reach))
             bx0, bx1 = _span_within(bx0, bx1, size=side, limit=FW)
             by0, by1 = _span_within(by0, by1, size=side, limit=FH)
-        found = [dataclasses.replace(o, u_px=o.u_px - bx0, v_px=o.v_px - by0) for o in found]
         img = img[by0:by1, bx0:bx1]
         h, w = img.shape[:2]
         decode = _decode_lut16()
@@ -1568,7 +1581,7 @@ class MarkerDetector:
         thr = max(fp.chroma_noise_k * _difference_noise(chroma, row_step=fp.noise_row_step),
                   fp.min_chroma_lin * SURROUND_LEVELS)
         pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
-        m, r = bp.border_margin_px, fp.ring_px            # a blob cut by the box is skipped too
+        m = bp.border_margin_px                           # a blob cut by the box is skipped too
         min_area, max_area = fp.min_area_px, bp.max_area_frac * FW * FH
         out: list[MarkerDetection] = []
         for color in colors:
@@ -1595,23 +1608,19 @@ class MarkerDetector:
                 if (a < fp.min_semi_major_px or not (fp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi)
                         or b / a < bp.min_axis_ratio):
                     continue
-                if b >= bp.min_rect_minor_px:
-                    cnt = max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
-                    (_, _), (rw, rh), _ = cv2.minAreaRect(cnt)
-                    if area / ((rw + 1.0) * (rh + 1.0)) > bp.max_rect_like:
-                        continue
-                u, v = ex + bx + 0.5, ey + by + 0.5
-                if any(math.hypot(u - o.u_px, v - o.v_px) <= o.radius_px for o in found):
+                if b >= bp.min_rect_minor_px and _rect_fill(
+                        max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len),
+                        area) > bp.max_rect_like:
+                    continue
+                u, v = ex + bx + 0.5, ey + by + 0.5                   # the box's pixels
+                if any(math.hypot(u + bx0 - o.u_px, v + by0 - o.v_px) <= o.radius_px for o in found):
                     continue                    # on a marker of another colour
                 if camera is not None and R_cam_to_runway is not None and self._ellipse_mismatch(
                         shape=expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u + bx0,
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
                     continue
-                X0, Y0, X1, Y1 = max(bx - r, 0), max(by - r, 0), min(bx + bw + r, w), min(by + bh + r, h)
-                inner = np.zeros((Y1 - Y0, X1 - X0), np.uint8)
-                inner[by - Y0:by - Y0 + bh, bx - X0:bx - X0 + bw] = blob
-                ring = cv2.dilate(inner, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) - inner
+                (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
                 c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
                 c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
                 if (c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr
