@@ -344,6 +344,40 @@ def test_specks_under_the_size_floor_need_a_predicted_position():
     assert len(far) == 1 and far[0].color == "blue" and far[0].radius_px >= 2.5
 
 
+def test_small_blobs_without_a_hint_need_more_noise_sigmas():
+    """``BlobParams.small_contrast_noise_k`` holds blobs under ``small_semi_major_px`` to their own multiple of the
+    noise, and only without a hint: a blue ellipse of 3.4 px moment semi-major in a noisy frame is found at the
+    default multiple and lost at 1000 sigmas, where it is still found with a predicted position, and the same paint
+    at 6.8 px without one."""
+    import dataclasses
+
+    import cv2
+
+    from vision.detector import DetectorParams, MarkerDetector
+
+    def frame(axes):
+        rng = np.random.default_rng(5)
+        img = np.full((120, 160, 3), 110.0)
+        disc = np.zeros((120, 160), np.uint8)
+        cv2.ellipse(disc, (80, 60), axes, 20, 0, 360, 255, thickness=-1)
+        img[disc > 0] += (-40.0, -12.0, 40.0)
+        return np.clip(np.round(img + rng.normal(0.0, 4.0, img.shape)), 0, 255).astype(np.uint8)
+
+    def blue(found):
+        return [d for d in found if d.color == "blue" and abs(d.u_px - 80.5) < 3.0 and abs(d.v_px - 60.5) < 3.0]
+
+    P = DetectorParams()
+    strict = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(P.blob, small_contrast_noise_k=1e3)))
+    small, large = frame((2, 1)), frame((5, 3))
+    found = blue(MarkerDetector().detect(small))
+    assert len(found) == 1 and found[0].radius_px < P.blob.small_semi_major_px, found
+    assert blue(strict.detect(small)) == []
+    hint = DetectionHint(predicted=(PredictedMarker(color="blue", u_px=80.5, v_px=60.5, radius_px=3.5),))
+    assert len(blue(strict.detect(small, hint=hint))) == 1
+    found = blue(strict.detect(large))
+    assert len(found) == 1 and found[0].radius_px >= P.blob.small_semi_major_px, found
+
+
 def _antialiased_ellipse_image(*, u_px: float, v_px: float, a_px: float, b_px: float, rgb, size=(48, 96),
                                supersample: int = 16) -> np.ndarray:
     """A flat coloured ellipse on mid-gray, each pixel the mean over supersample^2 points (exact coverage)."""

@@ -393,11 +393,18 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     occluded_low_exposure and occluded_dark_gradient at 476-478 m instead of 575 m; with the split, blue hue_hi
     185 -> 169, red hue_lo 244 -> 240 and red's floor 26 -> 24 (fourteenth session, vision/README.md item 12).  The
     search also couples the colours (its box follows every colour's detections), where one pass must score each
-    colour by its own range alone."""
+    colour by its own range alone.
+
+    Small blobs are tested against the noise as the closed loop tests them: with ``contrast_noise_k`` whatever
+    their size (``BlobParams.small_contrast_noise_k`` applies only without a hint, and the loop always passes
+    one).  The calibration scores its far markers without a hint; with the stricter multiple it moved blue's
+    floor 36 -> 34 and green's hue_hi 121 -> 117 and floor 24 -> 22, trading far markers against false detections
+    as only the hint-free detector has to."""
     params = DetectorParams()
     return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
         params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf),
-        frame_surround=dataclasses.replace(params.frame_surround, enabled=False)))
+        frame_surround=dataclasses.replace(params.frame_surround, enabled=False),
+        blob=dataclasses.replace(params.blob, small_contrast_noise_k=params.blob.contrast_noise_k)))
 
 
 def _score_set(images: dict[str, list], thresholds: ColorThresholds) -> dict[str, dict[str, tuple[int, int, int]]]:

@@ -195,6 +195,14 @@ class BlobParams:
                                     # amplifies the quantisation and JPEG chroma errors of a few levels (the
                                     # low-exposure false positives: 3-11 levels; markers' raw chroma 22 and up
                                     # at the 1st percentile, bar slivers of occluded markers)
+    small_semi_major_px: float = 4.0  # px, range 0-10: without a hint, a blob whose semi-major axis is under this ...
+    small_contrast_noise_k: float = 5.0  # ... needs this many noise sigmas instead of contrast_noise_k (range 4-10),
+                                    # in both noise tests: the fewer its pixels, the more often the chroma threshold
+                                    # cuts a blob of this contrast out of pure noise.  bench_detector paper sets,
+                                    # seeds 0-4: 12 of the 43 false positives had semi-majors under 4 px, 11 of them
+                                    # at 4.0-5.5 sigmas, against the 2 markers found there at 5.3 and 10 (the
+                                    # markers found at the paper geometry are larger); the approach sets' 29 markers
+                                    # found under 4 px: 3 under 5 sigmas.  The closed loop always has the hint
     local_noise_margin_px: int = 16  # ... and at least contrast_noise_k times the chroma noise measured around the
                                     # blob (px; within this many pixels of its box, outside the blob and its ring;
                                     # 0: off; range 0-64): the feature's noise depends on the surface's
@@ -1253,9 +1261,11 @@ class MarkerDetector:
             if b / a < bp.min_axis_ratio:
                 reject("axis_ratio")
                 return False
-            if a < bp.min_semi_major_px and camera is None and region.radius_px(color) is None:
+            unaided = camera is None and region.radius_px(color) is None   # no hint to test the shape against
+            if a < bp.min_semi_major_px and unaided:
                 reject("speck")
                 return False
+            noise_k = bp.small_contrast_noise_k if unaided and a < bp.small_semi_major_px else bp.contrast_noise_k
             rect_fill = math.nan                # the blob's share of its rotated bounding box, where tested
             if b >= bp.min_rect_minor_px:
                 rect_fill = _rect_fill(cnt, area)
@@ -1297,7 +1307,7 @@ class MarkerDetector:
             # a darker surround divides the same sensor noise by less: the feature's noise there is larger
             ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any()
                             else typical_divisor)
-            noise_contrast = max(bp.contrast_noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
+            noise_contrast = max(noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
                                  bp.min_raw_contrast_dn * self.params.features.ref_level / ring_divisor)
             mc = None                           # the min channel around the blob, once computed
             if contrast < max(bp.min_sat_contrast, noise_contrast):
@@ -1324,7 +1334,7 @@ class MarkerDetector:
                 excl[RY0 - LY0:RY1 - LY0, RX0 - LX0:RX1 - LX0] = near
                 local_noise = local_chroma_noise_dn(sat[LY0:LY1, LX0:LX1], exclude=excl, lag_px=blur_px[0] + 1,
                                                     quantile=bp.local_noise_quantile)
-                if contrast < bp.contrast_noise_k * local_noise:      # nan (no surround) passes
+                if contrast < noise_k * local_noise:      # nan (no surround) passes
                     reject("local_noise")
                     return False
             if grown or color in bp.lift_test_colors:
