@@ -581,6 +581,15 @@ class ImagingPipeline:
             self._buffers[key] = np.stack([uu, vv, np.ones_like(uu)], axis=-1)
         return self._buffers[key]
 
+    def _coarse_pixel_columns(self, *, step_px: int, pad_cells: int) -> np.ndarray:
+        """(3, hc wc) :meth:`_coarse_pixels` as contiguous columns (the grid in row-major order), kept: one product
+        with a stack of 3 x 3 maps gives each map's rows as contiguous arrays."""
+        key = f"coarse_pixel_columns_{step_px}_{pad_cells}"
+        if key not in self._buffers:
+            pix = self._coarse_pixels(step_px=step_px, pad_cells=pad_cells)
+            self._buffers[key] = np.ascontiguousarray(pix.reshape(-1, 3).T)
+        return self._buffers[key]
+
     def _coarse_ray_norms(self, *, step_px: int, pad_cells: int) -> np.ndarray:
         """(hc, wc) |K^-1 x| of :meth:`_coarse_pixels`: the length of each pixel's ray in any camera
         orientation (rotations keep lengths), kept."""
@@ -713,12 +722,13 @@ class ImagingPipeline:
         component; |d| = |K^-1 x| is kept per grid.
         """
         H_ground, H_sky, ray = self._warp_homographies(state=state, dt_s=dt_s)
-        pix = self._coarse_pixels(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
-        y = pix @ np.vstack([H_ground, H_sky, ray[2:3]]).T                # (hc, wc, 7): x_ground, x_sky, d_z
-        ground = y[..., 6] > 1e-6 * self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
-        x0 = np.where(ground[..., None], y[..., 0:3], y[..., 3:6])
-        z = np.maximum(x0[..., 2], 1e-9)
-        return x0[..., 0] / z - 0.5, x0[..., 1] / z - 0.5
+        columns = self._coarse_pixel_columns(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
+        y = np.vstack([H_ground, H_sky, ray[2:3]]) @ columns               # (7, hc wc): x_ground, x_sky, d_z
+        ground = y[6] > 1e-6 * self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells).reshape(-1)
+        z = np.maximum(np.where(ground, y[2], y[5]), 1e-9)
+        shape = self._coarse_pixels(step_px=MOTION_GRID_PX, pad_cells=pad_cells).shape[:2]
+        return ((np.where(ground, y[0], y[3]) / z - 0.5).reshape(shape),
+                (np.where(ground, y[1], y[4]) / z - 0.5).reshape(shape))
 
     def blur_row_bound_px(self, *, state) -> np.ndarray:
         """(H,) bound on the exposure's sweep |D| = |B - A| per image row (pixels), where A and B are where a pixel
