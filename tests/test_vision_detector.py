@@ -59,9 +59,10 @@ def test_noise_specks_on_coloured_terrain_are_not_markers():
     th = ColorThresholds.load()
     th = dataclasses.replace(th, blob={**th.blob, "yellow": dataclasses.replace(th.blob["yellow"], sat_min=68)})
 
-    def detector(**blob):            # the size floor off in both: it removes specks of its own
-        return MarkerDetector(thresholds=th, params=dataclasses.replace(
-            DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, min_semi_major_px=0.0, **blob)))
+    def detector(**blob):            # the size floor and the small-blob multiple off in both: they remove specks
+        bp = DetectorParams().blob   # of their own
+        return MarkerDetector(thresholds=th, params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
+            bp, min_semi_major_px=0.0, small_contrast_noise_k=bp.contrast_noise_k, **blob)))
     with_local, without = detector(), detector(local_noise_margin_px=0)
     n, n_without = 0, 0
     for seed in range(700, 720):

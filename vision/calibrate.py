@@ -397,9 +397,9 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
 
     Small blobs are tested against the noise as the closed loop tests them: with ``contrast_noise_k`` whatever
     their size (``BlobParams.small_contrast_noise_k`` applies only without a hint, and the loop always passes
-    one).  The calibration scores its far markers without a hint; with the stricter multiple it moved blue's
-    floor 36 -> 34 and green's hue_hi 121 -> 117 and floor 24 -> 22, trading far markers against false detections
-    as only the hint-free detector has to."""
+    one).  The calibration scores its far markers without a hint; with the stricter multiple (on the noise term
+    alone, as first written) it moved blue's floor 36 -> 34 and green's hue_hi 121 -> 117 and floor 24 -> 22,
+    trading far markers against false detections as only the hint-free detector has to."""
     params = DetectorParams()
     return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
         params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf),

@@ -197,12 +197,13 @@ class BlobParams:
                                     # at the 1st percentile, bar slivers of occluded markers)
     small_semi_major_px: float = 4.0  # px, range 0-10: without a hint, a blob whose semi-major axis is under this ...
     small_contrast_noise_k: float = 5.0  # ... needs this many noise sigmas instead of contrast_noise_k (range 4-10),
-                                    # in both noise tests: the fewer its pixels, the more often the chroma threshold
-                                    # cuts a blob of this contrast out of pure noise.  bench_detector paper sets,
-                                    # seeds 0-4: 12 of the 43 false positives had semi-majors under 4 px, 11 of them
-                                    # at 4.0-5.5 sigmas, against the 2 markers found there at 5.3 and 10 (the
-                                    # markers found at the paper geometry are larger); the approach sets' 29 markers
-                                    # found under 4 px: 3 under 5 sigmas.  The closed loop always has the hint
+                                    # in both noise tests, and min_raw_contrast_dn scaled alike: the fewer its
+                                    # pixels, the more often the chroma threshold cuts a blob of this contrast out of
+                                    # pure noise.  bench_detector paper sets, seeds 0-4: 12 of the 43 false positives
+                                    # had semi-majors under 4 px, 11 of them at 1.0-1.4 x the noise floor, against
+                                    # the 2 markers found there at 1.3 and 2.5 x (the markers found at the paper
+                                    # geometry are larger); of the approach sets' 29 markers found under 4 px, 3 lay
+                                    # under 1.25 x.  The closed loop always has the hint
     local_noise_margin_px: int = 16  # ... and at least contrast_noise_k times the chroma noise measured around the
                                     # blob (px; within this many pixels of its box, outside the blob and its ring;
                                     # 0: off; range 0-64): the feature's noise depends on the surface's
@@ -1308,7 +1309,8 @@ class MarkerDetector:
             ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any()
                             else typical_divisor)
             noise_contrast = max(noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
-                                 bp.min_raw_contrast_dn * self.params.features.ref_level / ring_divisor)
+                                 bp.min_raw_contrast_dn * (noise_k / bp.contrast_noise_k)
+                                 * self.params.features.ref_level / ring_divisor)
             mc = None                           # the min channel around the blob, once computed
             if contrast < max(bp.min_sat_contrast, noise_contrast):
                 # under the fixed floor but above the noise: a large elliptical blob that absorbs light still passes
