@@ -4,10 +4,15 @@ Usage (from the repository root)::
 
     PYOPENGL_PLATFORM=egl .venv/bin/python bench/bench_render.py [--frames 100] [--conditions glare noise ...]
                                                                   [--stages] [--sizes 640x480 ...] [--set K=V ...]
+                                                                  [--no-scenarios]
 
 Frames are taken along the nominal approach from 300 m to 20 m before the
 threshold (the aircraft flies at the approach airspeed, so motion_blur has
 real motion).  Prints the median and 90th percentile over the frames.  The
+rows: each condition with the default parameters and the sun low ahead, the
+nine conditions but motion blur stacked, all ten, then (unless ``--no-scenarios``)
+each shipped ``scenarios/conditions/*.toml`` as it is: its own parameters (the
+motion-blur scenario's exposure is twice the default), sun and schedule.  The
 numbers depend on the machine's load (printed before and after): Mesa's
 software rasteriser uses all cores (``LP_NUM_THREADS`` threads, default one
 per core), so on a 2-core machine with other work a frame can take twice as
@@ -48,27 +53,35 @@ from sim.camera.approach import approach_state  # noqa: E402
 from sim.camera.renderer import FULL_FRAME, CameraRenderer  # noqa: E402
 from sim.camera_params import CONDITION_CHOICES  # noqa: E402
 from sim.heap import policy_line, retain_freed_memory  # noqa: E402
+from sim.regression import scenario_files  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 
-
-def _scenario(width: int, height: int, overrides: tuple[str, ...]):
-    return load_scenario(None, overrides=(f"camera.width={width}", f"camera.height={height}",
-                                          "imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12", *overrides))
+CONDITION_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "conditions"
 
 
-def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...],
-          overrides: tuple[str, ...] = ()) -> dict[str, tuple[float, float]]:
-    sc = _scenario(width, height, overrides)
+def _scenario(width: int, height: int, overrides: tuple[str, ...], path: Path | None = None):
+    """The default scenario with the sun low ahead (flare and glare in view), or the scenario file ``path`` as it
+    is; either at ``width`` x ``height`` with ``overrides``."""
+    sun = ("imaging.sun_azimuth_deg=10", "imaging.sun_elevation_deg=12") if path is None else ()
+    return load_scenario(path, overrides=(f"camera.width={width}", f"camera.height={height}", *sun, *overrides))
+
+
+def bench(*, width: int, height: int, frames: int, conditions: tuple[str, ...] | None,
+          overrides: tuple[str, ...] = (), path: Path | None = None) -> dict[str, tuple[float, float]]:
+    """Median and 90th-percentile ms of the three timings (see the module docstring) for ``conditions``, or, with
+    ``conditions`` None, those the scenario (the file ``path``) schedules at each frame, as a run would."""
+    sc = _scenario(width, height, overrides, path)
     states = [approach_state(sc, distance_m=d) for d in np.linspace(300.0, 20.0, frames)]
     out: dict[str, list[float]] = {"render": [], "conditions": [], "render+conditions": []}
     with CameraRenderer.from_scenario(sc, rng=np.random.default_rng(0)) as r:
         r.render(states[0], conditions=conditions)        # warm-up: shader compilation, texture upload
         for st in states:
             R, p = r.camera.pose_in_runway(R_body_to_runway=st.R_body_to_runway, p_body_runway_m=st.p_runway_m)
+            conds = conditions if conditions is not None else r.pipeline.conditions_at(p_cam_runway_m=p, t_s=st.t_s)
             t0 = time.perf_counter()
             img = r.render_view(R_cam_to_runway=R, p_cam_runway_m=p)
             t1 = time.perf_counter()
-            r.pipeline.apply(img, conditions=conditions, R_cam_to_runway=R, p_cam_runway_m=p, state=st)
+            r.pipeline.apply(img, conditions=conds, R_cam_to_runway=R, p_cam_runway_m=p, state=st)
             t2 = time.perf_counter()
             r.render(st, conditions=conditions)
             t3 = time.perf_counter()
@@ -167,6 +180,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", nargs="*", default=["640x480", "1280x720", "1280x960"], metavar="WxH")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override, e.g. camera.antialiasing_samples=1 (repeatable)")
+    ap.add_argument("--no-scenarios", action="store_true",
+                    help="leave out the rows of the shipped condition scenarios (scenarios/conditions/*.toml)")
     ap.add_argument("--stages", action="store_true",
                     help="only the plain render, split into stages, and the raster cost of each layer")
     args = ap.parse_args(argv)
@@ -183,19 +198,22 @@ def main(argv=None) -> int:
         print(f"load average after: {os.getloadavg()[0]:.2f}")
         return 0
     if args.conditions is not None:
-        sets = [tuple(args.conditions)]
+        sets, files = [tuple(args.conditions)], []
     else:
         sets = ([(c,) for c in CONDITION_CHOICES] + [tuple(c for c in CONDITION_CHOICES if c != "motion_blur")]
                 + [tuple(CONDITION_CHOICES)])
+        files = [] if args.no_scenarios else scenario_files(CONDITION_SCENARIOS)
     for width, height in sizes:
         ref = trivial_reference_ms(width=width, height=height, frames=args.frames)
         print(f"--- {width}x{height}, {args.frames} frames along the approach; median / p90 ms per frame; "
               f"reference (one-box pyrender scene, default flags): {ref:.2f} ms"
               + (" (the issue's machine: 18-22 ms)" if (width, height) == (640, 480) else ""))
-        for conds in sets:
-            res = bench(width=width, height=height, frames=args.frames, conditions=conds, overrides=overrides)
+        rows = [("+".join(conds), conds, None) for conds in sets] + [(f"scenario {f.stem}", None, f) for f in files]
+        for label, conds, path in rows:
+            res = bench(width=width, height=height, frames=args.frames, conditions=conds, overrides=overrides,
+                        path=path)
             cells = "  ".join(f"{k} {m:6.2f} / {p:6.2f}" for k, (m, p) in res.items())
-            print(f"{'+'.join(conds):<40s} {cells}  (x{res['render+conditions'][0] / ref:.2f} reference)", flush=True)
+            print(f"{label:<40s} {cells}  (x{res['render+conditions'][0] / ref:.2f} reference)", flush=True)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
