@@ -499,7 +499,6 @@ def calibrate_paper(marker: dict[str, np.ndarray], params: CalibrationParams) ->
 THRESHOLD_KEYS = ("hue_lo", "hue_hi", "sat_min", "val_min")
 
 
-
 def run(params: CalibrationParams) -> dict:
     """The calibration file's contents (pixels sampled, detections scored; minutes: it renders and detects)."""
     images: dict[str, list] = {"synth": [], "render": []}

@@ -724,11 +724,11 @@ class ImagingPipeline:
         H_ground, H_sky, ray = self._warp_homographies(state=state, dt_s=dt_s)
         columns = self._coarse_pixel_columns(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
         y = np.vstack([H_ground, H_sky, ray[2:3]]) @ columns               # (7, hc wc): x_ground, x_sky, d_z
-        ground = y[6] > 1e-6 * self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells).reshape(-1)
+        norms = self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)     # (hc, wc)
+        ground = y[6] > 1e-6 * norms.reshape(-1)
         z = np.maximum(np.where(ground, y[2], y[5]), 1e-9)
-        shape = self._coarse_pixels(step_px=MOTION_GRID_PX, pad_cells=pad_cells).shape[:2]
-        return ((np.where(ground, y[0], y[3]) / z - 0.5).reshape(shape),
-                (np.where(ground, y[1], y[4]) / z - 0.5).reshape(shape))
+        return ((np.where(ground, y[0], y[3]) / z - 0.5).reshape(norms.shape),
+                (np.where(ground, y[1], y[4]) / z - 0.5).reshape(norms.shape))
 
     def blur_row_bound_px(self, *, state) -> np.ndarray:
         """(H,) bound on the exposure's sweep |D| = |B - A| per image row (pixels), where A and B are where a pixel
