@@ -104,6 +104,9 @@ class CameraFrame:
     R_cam_to_runway: Mat3           # true camera orientation, OpenCV camera axes to runway axes
 
 
+DETECTION_SOURCES = ("blob", "split", "merged", "surround", "frame_surround", "paper")   # MarkerDetection.source
+
+
 @dataclass(frozen=True, slots=True)
 class MarkerDetection:
     """A colour marker found in one camera frame."""
@@ -121,6 +124,16 @@ class MarkerDetection:
     shape_sigma_major_px: float = float("nan")
     shape_sigma_minor_px: float = float("nan")
     major_axis_angle_rad: float = float("nan")
+    # Which of the detector's searches found it (one of DETECTION_SOURCES): "blob", a colour blob of the masks;
+    # "split", the high-chroma core of a blob that failed a test; "merged", the core of a marker that passed
+    # merged with a weaker patch of its hue; "surround", the tracked search relative to the surround in a
+    # predicted window; "frame_surround", the whole-frame search relative to the surround next to markers found;
+    # "paper", the seed paper's Hough pipeline.  The two surround searches are rescues: they score 0.3.
+    source: str = "blob"
+
+    def __post_init__(self) -> None:
+        if self.source not in DETECTION_SOURCES:
+            raise ValueError(f"MarkerDetection.source {self.source!r}: use one of {', '.join(DETECTION_SOURCES)}")
 
     # Short names required by the detector API (``d.u``, ``d.v``, ``d.radius``).
     @property

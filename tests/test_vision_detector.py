@@ -35,6 +35,22 @@ def test_blob_false_positives_bounded(scores):
     assert res.n_false_positives / res.n_images <= 0.1, res.n_false_positives
 
 
+def test_detections_say_which_search_found_them(paper_photos):
+    """MarkerDetection.source names the search that found each detection: on the paper-geometry photographs the
+    colour blobs find most, the paper pipeline's are all "paper", and a source outside DETECTION_SOURCES is
+    refused with a message naming them (the split, merged and rescue sources: the tests of those searches)."""
+    from sim.messages import DETECTION_SOURCES, MarkerDetection
+    blob = [d for p in paper_photos for d in detect_markers(p.image_rgb)]
+    paper = [d for p in paper_photos[:8] for d in detect_markers(p.image_rgb, pipeline="paper")]
+    assert {d.source for d in blob} <= set(DETECTION_SOURCES) - {"paper"}
+    assert sum(d.source == "blob" for d in blob) >= 0.9 * len(blob)
+    rescued = [d for d in blob if d.source in ("surround", "frame_surround")]
+    assert all(d.score == 0.3 for d in rescued)
+    assert paper and all(d.source == "paper" for d in paper)
+    with pytest.raises(ValueError, match="frame_surround"):
+        MarkerDetection(color="red", u_px=1.0, v_px=1.0, radius_px=1.0, score=1.0, source="rescue")
+
+
 def test_noise_specks_in_dark_shadows_are_not_markers():
     """Uniform noise over a floor with dark shadows, no marker: the brightness-normalised chroma of the shadows'
     noise specks is amplified by the dark divisor, and the ring-contrast test scales its noise floor with it."""
@@ -467,6 +483,7 @@ def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
             assert [d.color for d in dets] == ["red"], dets
             assert math.hypot(dets[0].u_px - centre[0], dets[0].v_px - centre[1]) < 0.5
             assert dets[0].radius_px == pytest.approx(14.0, abs=1.0)
+            assert dets[0].source == "split"                  # the blob's core, not the blob
             assert without.detect(img) == []                 # the merged blob fails: the marker is missed
             ghost = _marker_on_ghost(marker=False, seed=seed, marker_centre=centre)
             assert with_split.detect(ghost) == [] and without.detect(ghost) == []
@@ -568,8 +585,10 @@ def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
         # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px
         merged = without.detect(img)
         assert [d.color for d in merged] == ["red"] and merged[0].u_px > 330.0, merged
+        assert merged[0].source == "blob"
         dets = with_unmerge.detect(img)
         assert [d.color for d in dets] == ["red"], dets
+        assert dets[0].source == "merged"
         assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
         assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)
 
@@ -634,7 +653,7 @@ def test_frame_surround_finds_veiled_markers_next_to_the_ones_found():
                 false[name] += s.n_false_positives
                 if name == "with":
                     for d in dets:
-                        if d.score == det.params.frame_surround.score:
+                        if d.source == "frame_surround":
                             t = next(t for t in p.markers if t.color == d.color)
                             errors.append(math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px)
     # measured: 72 against 66 of the 96 markers, no false detection either way, centres 0.05-0.37 semi-majors off

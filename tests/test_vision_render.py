@@ -169,7 +169,7 @@ def test_surround_rescue_finds_markers_under_coloured_ghosts(detector):
         found_off += sum(f for t, f in zip(truths, s_off.found) if t.scored)
         fp += s_on.n_false_positives
         for d in dets:
-            if d.score == sp.score:                    # a rescued marker
+            if d.source == "surround":                 # a rescued marker
                 t = next(t for t in truths if t.color == d.color)
                 errs.append(math.hypot(d.u_px - t.u_px, d.v_px - t.v_px))
     # measured: 16 of 16 with it, 8 of 16 without; the 8 rescued centres 0.03-0.62 px off the truth
@@ -189,7 +189,7 @@ def test_surround_rescue_finds_nothing_where_no_marker_is(detector):
                 replace(p, u_px=p.u_px + 3 * (hint.search_radius_factor * p.radius_px + hint.search_margin_px))
                 for p in hint.predicted))
             dets, rejected = detector.detect_with_rejections(fr.image_rgb, hint=moved)
-            rescued += sum(d.score == detector.params.surround.score for d in dets)
+            rescued += sum(d.source == "surround" for d in dets)
             assert score_image(dets, truths).n_false_positives == 0
             assert rejected.get("surround", 0) >= 1           # the rescue ran and found nothing
     assert rescued == 0

@@ -1236,10 +1236,12 @@ class MarkerDetector:
 
         hp = self.params.hysteresis
 
-        def test(cnt, *, mask, origin: tuple[int, int], color: str, reject, grown: bool = False) -> bool:
+        def test(cnt, *, mask, origin: tuple[int, int], color: str, reject, grown: bool = False,
+                 source: str = "blob") -> bool:
             """Test one contour (region coordinates) of ``mask`` (a crop of the region whose pixel (0, 0) is the
-            region's ``origin``); append a detection and return True if it passes.  ``reject`` records a
-            rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs are tested next)."""
+            region's ``origin``); append a detection (of ``source``, MarkerDetection.source) and return True if it
+            passes.  ``reject`` records a rejection (as "grown_<test>" for a grown blob: its calibrated-mask blobs
+            are tested next)."""
             if len(cnt) < 3:                     # 1-2 pixel specks: below any marker size
                 return False
             bx, by, bw, bh = cv2.boundingRect(cnt)
@@ -1356,7 +1358,7 @@ class MarkerDetector:
                                                  origin=(bx + x0, by + y0), fallback=(u, v))
             found.append(MarkerDetection(color=color, u_px=u, v_px=v, radius_px=float(a), score=score, t_s=t_s,
                                          shape_sigma_major_px=shape_sigmas[0], shape_sigma_minor_px=shape_sigmas[1],
-                                         major_axis_angle_rad=shape_sigmas[2]))
+                                         major_axis_angle_rad=shape_sigmas[2], source=source))
             blobs[id(found[-1])] = last_blob
             return True
 
@@ -1382,22 +1384,25 @@ class MarkerDetector:
             level, _ = cv2.threshold(c_blob[inside].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
             if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
                 return False
-            part = best_part(blob, box=(bx, by), level=int(level), color=color, prefix="split_", reject=reject)
+            part = best_part(blob, box=(bx, by), level=int(level), color=color, source="split", reject=reject)
             if part is not None:
                 found.append(part)
             return part is not None
 
-        def best_part(blob: np.ndarray, *, box: tuple[int, int], level: int, color: str, prefix: str,
+        def best_part(blob: np.ndarray, *, box: tuple[int, int], level: int, color: str, source: str,
                       reject) -> MarkerDetection | None:
             """The best-scoring passing part of ``blob`` (at ``box`` = (x, y), region coordinates) above chroma
-            ``level`` that is large and strong enough (SplitParams), or None; ``found`` is left as it was."""
+            ``level`` that is large and strong enough (SplitParams), a detection of ``source`` ("split" or
+            "merged"), or None; ``found`` is left as it was.  Its rejections are counted as "<source>_<test>"."""
+            prefix = source + "_"
             bx, by = box
             c_blob = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]]
             core = cv2.bitwise_and(_at_least(c_blob, level + 1), blob)
             before = len(found)
             for part in cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(bx, by))[0]:
                 if len(part) >= 3:
-                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject(prefix + w))
+                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject(prefix + w),
+                         source=source)
             parts = [d for d in found[before:] if d.radius_px >= spp.min_semi_major_px and d.score >= spp.min_score]
             for _ in range(len(found) - before - len(parts)):
                 reject(prefix + "weak_part")
@@ -1425,7 +1430,7 @@ class MarkerDetector:
             off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
             if off < spp.merged_min_offset_major_frac * d.radius_px:
                 return
-            part = best_part(blob, box=(bx, by), level=level, color=color, prefix="merged_", reject=reject)
+            part = best_part(blob, box=(bx, by), level=level, color=color, source="merged", reject=reject)
             if part is not None:
                 found[-1] = part
 
@@ -1561,7 +1566,8 @@ class MarkerDetector:
         at = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
         sm, sn, angle = self._shape_sigmas(shape=at, area_px2=area, angle_rad=ang, radius_px=pred.radius_px)
         return MarkerDetection(color=pred.color, u_px=u, v_px=v, radius_px=float(a), score=sp.score, t_s=t_s,
-                               shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle)
+                               shape_sigma_major_px=sm, shape_sigma_minor_px=sn, major_axis_angle_rad=angle,
+                               source="surround")
 
     def _frame_surround_rescue(self, img: np.ndarray, *, colors: tuple[str, ...], found: list[MarkerDetection],
                                camera, R_cam_to_runway: np.ndarray | None, t_s: float) -> list[MarkerDetection]:
@@ -1646,7 +1652,7 @@ class MarkerDetector:
             u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]], blob=blob,
                                              base=0.0, origin=(bx, by), fallback=centre)
             out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a), score=fp.score,
-                                       t_s=t_s))
+                                       t_s=t_s, source="frame_surround"))
         return out
 
     @staticmethod
@@ -1791,7 +1797,7 @@ def detect_markers_paper(image: np.ndarray, *, thresholds: ColorThresholds | Non
             continue
         for x, y, r in circles.reshape(-1, 3):
             out.append(MarkerDetection(color=color, u_px=float(x) + 0.5, v_px=float(y) + 0.5, radius_px=float(r),
-                                       score=1.0, t_s=t_s))
+                                       score=1.0, t_s=t_s, source="paper"))
     return out
 
 
