@@ -465,6 +465,38 @@ def _marker_on_ghost(*, marker: bool, seed: int, ghost_rgb=(45.0, 8.0, 5.0), gho
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
+def _clipped_disc(*, rgb, seed: int) -> np.ndarray:
+    """A bright gray floor (205 DN, noise 2 DN) with a disc of 20 px at (320, 240) (4x4 supersampled coverage)
+    whose colour ``rgb`` has clipped toward cyan, as an over-exposed blue or green marker does."""
+    rng = np.random.default_rng(seed)
+    img = 205.0 + rng.normal(0.0, 2.0, (480, 640, 3)).astype(np.float32)
+    cov = _disc_coverage((320.0, 240.0), 20.0)[..., None]
+    paint = np.asarray(rgb, np.float32) + rng.normal(0.0, 2.0, (480, 640, 3)).astype(np.float32)
+    return np.clip(np.rint(img * (1.0 - cov) + paint * cov), 0, 255).astype(np.uint8)
+
+
+def test_overexposed_blue_clipped_toward_cyan_is_blue_not_green():
+    """Over-exposed, blue and green paint both clip toward cyan (hue 180 deg, between the calibrated ranges,
+    where the hysteresis growth ranges meet), but each keeps its channel order (blue: B at least G; green: G at
+    least B); BlobParams.channel_order_pair relabels a blob whose median (G - B) says the other colour."""
+    import dataclasses
+
+    from vision.detector import BlobParams, DetectorParams, MarkerDetector
+    with_order = MarkerDetector()
+    without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
+        BlobParams(), channel_order_pair=())))
+    for seed in range(3):
+        for rgb, colour in (((160, 250, 253), "blue"), ((160, 248, 255), "blue"), ((160, 253, 250), "green"),
+                            ((160, 255, 248), "green")):
+            img = _clipped_disc(rgb=rgb, seed=seed)
+            dets, rejected = with_order.detect_with_rejections(img)
+            # measured: one detection at (320.0, 240.0), semi-major 20.3-20.8 px
+            assert [d.color for d in dets] == [colour], (rgb, dets)
+            assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.3
+            assert rejected.get("relabelled", 0) == (colour == "blue")
+            assert [d.color for d in without.detect(img)] == ["green"]      # hue 128-131: the green growth range
+
+
 def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
     """A red marker on a red ghost's flank: the calibrated mask holds both as one blob, which fails the shape
     and contrast tests; split at the Otsu level of its own chroma (SplitParams), the marker is found where it

@@ -236,6 +236,18 @@ class BlobParams:
                                     # darkening test instead
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
+    channel_order_pair: tuple[str, ...] = ("green", "blue")  # two colours whose paints keep one channel order
+                                    # (green paint's G at least its B, blue paint's B at least its G: generator
+                                    # hues 108-150 and 205-232 deg; a gain, a clip or a white veil keeps the
+                                    # order): a detection of one whose blob has the other's channel ahead in ...
+    channel_order_ratio: float = 2.0  # ... at least this many times as many pixels as its own (range 1-10) ...
+    channel_order_min_frac: float = 0.2  # ... and in at least this share of its pixels (range 0-1) is relabelled
+                                    # the other (count "relabelled"; () off).  Under high exposure both paints
+                                    # clip toward cyan (180 deg), between the calibrated hue ranges, where the
+                                    # loose ranges of hysteresis growth meet: bench_detector paper set seed 0
+                                    # image 40, a blue marker read as green (B ahead in 54 % of its pixels, G in
+                                    # 7 %).  Ratios 1.5-2 relabel the same 3 blobs in the ten sets of seeds 0-4, 3
+                                    # one fewer (vision/README.md item 15)
 
 
 @dataclass(frozen=True)
@@ -1485,6 +1497,10 @@ class MarkerDetector:
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             self._test_contours(mask, origin=origin, test=test_or_split, color=color, reject=count)
+        if bp.channel_order_pair:
+            found = _relabelled_by_channel_order(found, img=img, blobs=blobs, pair=bp.channel_order_pair,
+                                                 ratio=bp.channel_order_ratio, min_frac=bp.channel_order_min_frac,
+                                                 count=count)
         if self.params.fringe.enabled and len(found) > 1:
             fringes = _fringes(found, blobs=blobs, params=self.params.fringe)
             for _ in fringes:
@@ -1725,6 +1741,40 @@ def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, n
                                                & oblob[Y0 - oy:Y1 - oy, X0 - ox:X1 - ox]):
                 out.add(id(d))
                 break
+    return out
+
+
+PAINT_CHANNEL = {"red": 0, "green": 1, "blue": 2}   # RGB index of the channel a paint of that colour reflects most
+
+
+def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarray,
+                                 blobs: dict[int, tuple[int, int, np.ndarray]], pair: tuple[str, ...], ratio: float,
+                                 min_frac: float, count) -> list[MarkerDetection]:
+    """``found`` with each detection of one colour of ``pair`` given the other colour where its blob's pixels
+    say so (:attr:`BlobParams.channel_order_pair`):
+
+        n_own = #{pixels: I_own > I_other},   n_other = #{pixels: I_other > I_own},   relabel if
+        n_other >= ratio n_own  and  n_other >= min_frac n
+
+    with I_own, I_other the two colours' own channels (PAINT_CHANNEL) and n the blob's pixels.  Pixels where
+    the two are equal (both clipped) vote for neither.  ``blobs`` maps each detection's id to its blob (x, y,
+    pixels) in ``img``'s coordinates and gains the relabelled ones; ``count`` counts each as "relabelled"."""
+    if len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair):
+        raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)} (or ())")
+    out = []
+    for d in found:
+        if d.color in pair:
+            other = pair[1] if d.color == pair[0] else pair[0]
+            x, y, blob = blobs[id(d)]
+            px = img[y:y + blob.shape[0], x:x + blob.shape[1]][blob > 0]
+            lead = px[:, PAINT_CHANNEL[d.color]].astype(np.int16) - px[:, PAINT_CHANNEL[other]]
+            n_own, n_other = int(np.count_nonzero(lead > 0)), int(np.count_nonzero(lead < 0))
+            if n_other >= ratio * n_own and n_other >= min_frac * lead.size:
+                relabelled = dataclasses.replace(d, color=other)
+                blobs[id(relabelled)] = blobs[id(d)]
+                count("relabelled")
+                d = relabelled
+        out.append(d)
     return out
 
 
