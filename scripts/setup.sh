@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up marker-autoland on a fresh Debian machine with Python 3.11: the EGL/Mesa system
 # libraries for headless rendering and OSMesa, its fallback (installed with apt-get when missing,
-# as root or via sudo), then a virtual environment in .venv with the package and its test extras.
+# as root or via sudo), then a virtual environment in .venv with the package and its test extras, at the
+# versions of scripts/constraints.txt.
 # Safe to run again: it only does what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,9 +23,10 @@ command -v "$PY" >/dev/null || PY=python3
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-stamp=.venv/.installed-$(sha1sum pyproject.toml | cut -c1-12)
+# scripts/constraints.txt: the exact versions the landing references were flown with
+stamp=.venv/.installed-$(cat pyproject.toml scripts/constraints.txt | sha1sum | cut -c1-12)
 if [ ! -f "$stamp" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e ".[test]"
+  .venv/bin/python -m pip install -q -c scripts/constraints.txt -e ".[test]"
   rm -f .venv/.installed-*; touch "$stamp"
 fi

@@ -45,6 +45,28 @@ def test_scenario_inside_envelope_and_unchanged(scenario):
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+def test_installed_versions_are_those_the_references_were_flown_with():
+    """The references hold bit for bit only with the library versions of scripts/constraints.txt (another OpenCV or
+    JSBSim release flies the vision scenarios differently): a mismatch names the package, ahead of the reference
+    diffs it would cause."""
+    from importlib.metadata import PackageNotFoundError, version
+    pinned = {}
+    for line in (ROOT / "scripts" / "constraints.txt").read_text(encoding="utf-8").splitlines():
+        if line and not line.startswith("#"):
+            name, _, ver = line.partition("==")
+            pinned[name.strip().lower()] = ver.strip()
+    assert {"numpy", "opencv-python-headless", "jsbsim", "filterpy", "scipy", "pyrender"} <= set(pinned)
+    wrong = []
+    for name, ver in sorted(pinned.items()):
+        try:
+            have = version(name)
+        except PackageNotFoundError:
+            have = "not installed"
+        if have != ver:
+            wrong.append(f"{name} {have} (constraints: {ver})")
+    assert not wrong, "; ".join(wrong) + ": run scripts/setup.sh, which installs scripts/constraints.txt"
+
+
 def test_envelope_catches_a_worse_landing():
     env = {"outcome": ["landed"], "touchdown_x_m": [20.0, 75.0], "touchdown_abs_y_max_m": 1.0,
            "sink_rate_max_mps": 1.2}
