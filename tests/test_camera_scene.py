@@ -314,6 +314,15 @@ def test_navigation_overlay_draws_this_frames_detections_the_estimate_and_the_ph
     draw_navigation_overlay(stale, frame, vision_result=SimpleNamespace(t_s=0.95, detections=(det,)), nav=None,
                             camera=None, phase="approach")
     assert not (stale == DRAW_COLORS_BGR["red"]).all(axis=2).any()          # an older frame's detections: not drawn
+    # a detection found relative to the surround is drawn dashed: the same circle with gaps
+    solid, dashed = np.zeros_like(img), np.zeros_like(img)
+    for canvas, source in ((solid, "blob"), (dashed, "frame_surround")):
+        d = MarkerDetection(color="red", u_px=50.0, v_px=80.0, radius_px=8.0, score=0.3, t_s=1.0, source=source)
+        draw_navigation_overlay(canvas, frame, vision_result=SimpleNamespace(t_s=1.0, detections=(d,)), nav=None,
+                                camera=None, phase="approach")
+    n_solid, n_dashed = ((c == DRAW_COLORS_BGR["red"]).all(axis=2).sum() for c in (solid, dashed))
+    # measured: 64 and 40 pixels (a 12 px circle; six 30 degree dashes, their ends overlapping a pixel each)
+    assert 0.4 * n_solid < n_dashed < 0.7 * n_solid, (n_solid, n_dashed)
 
 
 def test_camera_lean_pass_and_readback_draw_pyrenders_own_image():

@@ -62,20 +62,28 @@ def draw_time(image_bgr: np.ndarray, frame: CameraFrame) -> None:
                 cv2.LINE_AA)
 
 
+RESCUE_SOURCES = ("surround", "frame_surround")   # MarkerDetection.source of the searches relative to the surround
+DASH_DEG = 30                                     # their circles: dashes and gaps of this many degrees
+
 # BGR drawing colours of the marker paints.
 DRAW_COLORS_BGR = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
 
 
 def draw_navigation_overlay(image_bgr: np.ndarray, frame: CameraFrame, *, vision_result, nav: NavEstimate | None,
                             camera, phase: str) -> None:
-    """The closed loop's overlay: the frame's detections (circles in their colour; only if ``vision_result`` is
-    of this frame), the estimate's threshold position projected with the estimated pose (a white cross;
+    """The closed loop's overlay: the frame's detections (circles in their colour, dashed for those found relative
+    to the surround, MarkerDetection.source; only if ``vision_result`` is of this frame), the estimate's threshold position projected with the estimated pose (a white cross;
     ``camera`` a vision PinholeCamera, None for none) and a line of time, phase and navigation source."""
     r = vision_result
     if r is not None and r.t_s == frame.t_s:
         for d in r.detections:
-            cv2.circle(image_bgr, (int(round(d.u_px)), int(round(d.v_px))), max(3, int(round(d.radius_px * 1.5))),
-                       DRAW_COLORS_BGR.get(d.color, (255, 255, 255)), 1)
+            centre, radius = (int(round(d.u_px)), int(round(d.v_px))), max(3, int(round(d.radius_px * 1.5)))
+            colour = DRAW_COLORS_BGR.get(d.color, (255, 255, 255))
+            if d.source in RESCUE_SOURCES:       # found relative to the surround: a dashed circle
+                for start_deg in range(0, 360, 2 * DASH_DEG):
+                    cv2.ellipse(image_bgr, centre, (radius, radius), 0.0, start_deg, start_deg + DASH_DEG, colour, 1)
+            else:
+                cv2.circle(image_bgr, centre, radius, colour, 1)
     if nav is not None and camera is not None:
         R_c2r, p_cam = camera.pose_in_runway(
             R_body_to_runway=R_body_to_level(roll_rad=nav.roll_rad, pitch_rad=nav.pitch_rad, yaw_rad=nav.yaw_runway_rad),
