@@ -1,4 +1,2 @@
 """Guidance: the autoland phase state machine, its control laws and the navigation filter."""
-from sim.blas import pin_openblas_kernels
-
-pin_openblas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64 CPU (sim/blas.py)
+import sim  # noqa: F401  (importing sim pins the BLAS kernels before numpy loads: sim/blas.py)

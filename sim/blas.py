@@ -11,8 +11,8 @@ mattered there: numpy's own SIMD, OpenCV's dispatch and Mesa's vector width made
 
 :func:`pin_openblas_kernels` sets ``OPENBLAS_CORETYPE=Haswell`` (AVX2 and FMA: every x86-64 CPU since 2013-2015,
 Intel and AMD) before numpy loads OpenBLAS, so every such machine runs the same kernels and the committed
-references hold on each.  The project's packages call it first thing on import (``sim``, ``aircraft``,
-``guidance``, ``vision``); a program that imports numpy before any of them gets its machine's own kernels, and so
+references hold on each.  ``sim/__init__.py`` calls it, and ``aircraft``, ``guidance``,
+``vision`` and ``tests/conftest.py`` import ``sim`` first thing; a program that imports numpy before any of them gets its machine's own kernels, and so
 does one that sets ``OPENBLAS_CORETYPE`` itself (any value is left alone).  Not x86-64, or no AVX2 and FMA: nothing
 is set, and the references may not be met bit for bit there (``autoland check`` says where they differ).
 """

@@ -105,6 +105,7 @@ class CameraFrame:
 
 
 DETECTION_SOURCES = ("blob", "split", "merged", "surround", "frame_surround", "paper")   # MarkerDetection.source
+RESCUE_SOURCES = ("surround", "frame_surround")   # ... of the searches relative to the surround (score 0.3)
 
 
 @dataclass(frozen=True, slots=True)

@@ -39,12 +39,12 @@ def test_detections_say_which_search_found_them(paper_photos):
     """MarkerDetection.source names the search that found each detection: on the paper-geometry photographs the
     colour blobs find most, the paper pipeline's are all "paper", and a source outside DETECTION_SOURCES is
     refused with a message naming them (the split, merged and rescue sources: the tests of those searches)."""
-    from sim.messages import DETECTION_SOURCES, MarkerDetection
+    from sim.messages import DETECTION_SOURCES, RESCUE_SOURCES, MarkerDetection
     blob = [d for p in paper_photos for d in detect_markers(p.image_rgb)]
     paper = [d for p in paper_photos[:8] for d in detect_markers(p.image_rgb, pipeline="paper")]
     assert {d.source for d in blob} <= set(DETECTION_SOURCES) - {"paper"}
     assert sum(d.source == "blob" for d in blob) >= 0.9 * len(blob)
-    rescued = [d for d in blob if d.source in ("surround", "frame_surround")]
+    rescued = [d for d in blob if d.source in RESCUE_SOURCES]
     assert all(d.score == 0.3 for d in rescued)
     assert paper and all(d.source == "paper" for d in paper)
     with pytest.raises(ValueError, match="frame_surround"):

@@ -1194,6 +1194,9 @@ class MarkerDetector:
     def __init__(self, *, thresholds: ColorThresholds | None = None, params: DetectorParams | None = None):
         self.thresholds = thresholds if thresholds is not None else ColorThresholds.load()
         self.params = params if params is not None else DetectorParams()
+        pair = self.params.blob.channel_order_pair
+        if pair and (len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair)):
+            raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)}, or ()")
 
     def detect(self, image: np.ndarray, *, hint: DetectionHint | None = None, t_s: float = float("nan")
                ) -> list[MarkerDetection]:
@@ -1758,9 +1761,7 @@ def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarra
 
     with I_own, I_other the two colours' own channels (PAINT_CHANNEL) and n the blob's pixels.  Pixels where
     the two are equal (both clipped) vote for neither.  ``blobs`` maps each detection's id to its blob (x, y,
-    pixels) in ``img``'s coordinates and gains the relabelled ones; ``count`` counts each as "relabelled"."""
-    if len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair):
-        raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)} (or ())")
+    pixels) in ``img``'s coordinates and holds the relabelled ones instead; ``count`` counts each as "relabelled"."""
     out = []
     for d in found:
         if d.color in pair:
@@ -1771,7 +1772,7 @@ def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarra
             n_own, n_other = int(np.count_nonzero(lead > 0)), int(np.count_nonzero(lead < 0))
             if n_other >= ratio * n_own and n_other >= min_frac * lead.size:
                 relabelled = dataclasses.replace(d, color=other)
-                blobs[id(relabelled)] = blobs[id(d)]
+                blobs[id(relabelled)] = blobs.pop(id(d))
                 count("relabelled")
                 d = relabelled
         out.append(d)

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from sim.frames import R_body_to_level
-from sim.messages import CameraFrame, NavEstimate
+from sim.messages import RESCUE_SOURCES, CameraFrame, NavEstimate
 
 # overlay(image_bgr, frame) draws in place on a writable BGR copy of the frame (cv2 drawing functions)
 Overlay = Callable[[np.ndarray, CameraFrame], None]
@@ -62,8 +62,7 @@ def draw_time(image_bgr: np.ndarray, frame: CameraFrame) -> None:
                 cv2.LINE_AA)
 
 
-RESCUE_SOURCES = ("surround", "frame_surround")   # MarkerDetection.source of the searches relative to the surround
-DASH_DEG = 30                                     # their circles: dashes and gaps of this many degrees
+DASH_DEG = 30       # circles of detections found relative to the surround (RESCUE_SOURCES): dashes and gaps, degrees
 
 # BGR drawing colours of the marker paints.
 DRAW_COLORS_BGR = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
@@ -72,8 +71,9 @@ DRAW_COLORS_BGR = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 2
 def draw_navigation_overlay(image_bgr: np.ndarray, frame: CameraFrame, *, vision_result, nav: NavEstimate | None,
                             camera, phase: str) -> None:
     """The closed loop's overlay: the frame's detections (circles in their colour, dashed for those found relative
-    to the surround, MarkerDetection.source; only if ``vision_result`` is of this frame), the estimate's threshold position projected with the estimated pose (a white cross;
-    ``camera`` a vision PinholeCamera, None for none) and a line of time, phase and navigation source."""
+    to the surround, RESCUE_SOURCES; only if ``vision_result`` is of this frame), the estimate's threshold
+    position projected with the estimated pose (a white cross; ``camera`` a vision PinholeCamera, None for none)
+    and a line of time, phase and navigation source."""
     r = vision_result
     if r is not None and r.t_s == frame.t_s:
         for d in r.detections:
