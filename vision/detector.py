@@ -1061,8 +1061,8 @@ def _filled_blob(cnt, *, box: tuple[int, int, int, int], mask: np.ndarray, origi
     blob = np.zeros((bh, bw), np.uint8)
     cv2.drawContours(blob, [cnt], -1, 1, thickness=cv2.FILLED, offset=(-bx, -by))
     mx, my = bx - origin[0], by - origin[1]
-    blob &= mask[my:my + bh, mx:mx + bw] > 0
-    return blob
+    # min(1, m) is 1 wherever the mask is set (any nonzero level), 0 elsewhere: one call, no boolean temporary
+    return cv2.min(blob, mask[my:my + bh, mx:mx + bw], dst=blob)
 
 
 def _otsu_classes(values: np.ndarray) -> tuple[int, np.ndarray, float] | None:
@@ -1110,10 +1110,18 @@ def _blob_ring(blob: np.ndarray, *, x: int, y: int, ring_px: int, w: int, h: int
     and the ring alone, uint8 masks."""
     x0, y0, x1, y1 = max(x - ring_px, 0), max(y - ring_px, 0), min(x + blob.shape[1] + ring_px, w), \
         min(y + blob.shape[0] + ring_px, h)
-    inner = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    inner[y - y0:y - y0 + blob.shape[0], x - x0:x - x0 + blob.shape[1]] = blob
-    near = cv2.dilate(inner, np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8))
-    return (x0, y0, x1, y1), inner, near, near - inner
+    inner = cv2.copyMakeBorder(blob, y - y0, y1 - y - blob.shape[0], x - x0, x1 - x - blob.shape[1],
+                               cv2.BORDER_CONSTANT, value=0)
+    near = cv2.dilate(inner, _square_kernel(2 * ring_px + 1))
+    return (x0, y0, x1, y1), inner, near, cv2.subtract(near, inner)
+
+
+@cache
+def _square_kernel(side_px: int) -> np.ndarray:
+    """A side x side structuring element of ones (read-only, kept: the ring of every blob uses one)."""
+    k = np.ones((side_px, side_px), np.uint8)
+    k.flags.writeable = False
+    return k
 
 
 def _rect_fill(contour: np.ndarray, area_px: float) -> float:
@@ -1250,6 +1258,7 @@ class MarkerDetector:
             rejected[why] = rejected.get(why, 0) + 1
 
         hp = self.params.hysteresis
+        predicted_radius = {c: region.radius_px(c) for c in region.colors}   # per contour below: looked up once
 
         def test(cnt, *, mask, origin: tuple[int, int], color: str, reject, grown: bool = False,
                  source: str = "blob") -> bool:
@@ -1279,7 +1288,7 @@ class MarkerDetector:
             if b / a < bp.min_axis_ratio:
                 reject("axis_ratio")
                 return False
-            unaided = camera is None and region.radius_px(color) is None   # no hint to test the shape against
+            unaided = camera is None and predicted_radius[color] is None   # no hint to test the shape against
             if a < bp.min_semi_major_px and unaided:
                 reject("speck")
                 return False
@@ -1304,10 +1313,10 @@ class MarkerDetector:
                 # taken out (its full support); either one matching the expected disc passes.
                 da, db, dang = _deblurred_ellipse(a=a, b=b, angle_rad=ang, blur_px=blur_px)
                 shape = expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u, v_px=v)
-                why = self._ellipse_mismatch(shape=shape, a=da, b=db, ang=dang, radius_px=region.radius_px(color),
+                why = self._ellipse_mismatch(shape=shape, a=da, b=db, ang=dang, radius_px=predicted_radius[color],
                                              a_size=a)
                 if why and (da, db, dang) != (a, b, ang):
-                    why = self._ellipse_mismatch(shape=shape, a=a, b=b, ang=ang, radius_px=region.radius_px(color),
+                    why = self._ellipse_mismatch(shape=shape, a=a, b=b, ang=ang, radius_px=predicted_radius[color],
                                                  a_size=a) and why
                 if why:
                     reject(why)
@@ -1315,15 +1324,16 @@ class MarkerDetector:
                 # in a noisy frame the wider pre-blur fills a hidden part back in: there the area is the blob's
                 # before the blur (scaled by its deblurred moment axes); a quiet frame's own blob is the measure
                 shape_sigmas = self._shape_sigmas(shape=shape, area_px2=area if quiet else area * (da * db) / (a * b),
-                                                  angle_rad=ang, radius_px=region.radius_px(color))
+                                                  angle_rad=ang, radius_px=predicted_radius[color])
             # chroma contrast against a ring around the blob
             (RX0, RY0, RX1, RY1), inner, near, ring = _blob_ring(blob, x=bx, y=by, ring_px=bp.ring_px, w=w, h=h)
             s_roi = sat[RY0:RY1, RX0:RX1]
             s_in = cv2.mean(s_roi, mask=inner)[0]
-            s_ring = cv2.mean(s_roi, mask=ring)[0] if ring.any() else 0.0
+            has_ring = cv2.countNonZero(ring) > 0
+            s_ring = cv2.mean(s_roi, mask=ring)[0] if has_ring else 0.0
             contrast = s_in - s_ring
             # a darker surround divides the same sensor noise by less: the feature's noise there is larger
-            ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if ring.any()
+            ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if has_ring
                             else typical_divisor)
             noise_contrast = max(noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
                                  bp.min_raw_contrast_dn * (noise_k / bp.contrast_noise_k)
@@ -1367,7 +1377,7 @@ class MarkerDetector:
                     reject("lift")
                     return False
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
-            score = float(np.clip(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0, 1.0))
+            score = min(max(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0), 1.0)
             if bp.coverage_weighted_centre:
                 u, v = _coverage_weighted_centre(sat[by:by + bh, bx:bx + bw], blob=blob, base=s_ring,
                                                  origin=(bx + x0, by + y0), fallback=(u, v))
