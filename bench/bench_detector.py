@@ -1,6 +1,7 @@
 """Detector accuracy bench (the seed paper's Table I experiment) and position-fix error against range.
 
     python bench/bench_detector.py [--seed 0] [--quick]
+    python bench/bench_detector.py --accuracy-seeds 0 1 2 3 4     # accuracy only, per seed and pooled
 
 Prints first, on the project's renderer (needs OpenGL: PYOPENGL_PLATFORM=egl), per
 scenarios/conditions/*.toml file the blob detector's recall and false positives
@@ -12,7 +13,10 @@ image, the occlusion fraction up to which markers are still found (every
 10 % occlusion bin with recall >= 90 %); the same on approach-geometry images
 (20-300 m); the median ms per 640x480 photograph of both pipelines, timed
 alternately per image, and their median per-image ratio (a figure the host's
-load moves far less than the milliseconds); then position-fix errors.
+load moves far less than the milliseconds); then position-fix errors.  Each accuracy comes with its 95 % Wilson
+interval and the false positives per image with their exact Poisson one: with about 300 markers of a colour, one
+seed's figure carries +-1-2 points of chance, so a 98 % target is read against the interval, and
+``--accuracy-seeds`` pools several seeds' sets.
 """
 from __future__ import annotations
 
@@ -35,7 +39,7 @@ from tests.photo_synth import (CONDITIONS, PAPER_ACCURACY_PCT, PAPER_DETECTED_BY
 from vision import estimate_pose  # noqa: E402
 from vision.camera_model import PinholeCamera  # noqa: E402
 from vision.detector import COLORS, MarkerDetector, detect_markers, detect_markers_paper  # noqa: E402
-from vision.evaluate import run_set  # noqa: E402
+from vision.evaluate import SetResult, run_set  # noqa: E402
 from vision.layout import MarkerLayout  # noqa: E402
 
 APPROACH_RANGES_M = (20, 40, 60, 80, 100, 130, 160, 200, 250, 300)
@@ -57,15 +61,17 @@ def approach_set(rng, per_cell: int = 1):
 
 def print_result(name, res, *, with_paper: bool):
     print(f"\n== {name}: {res.n_images} images")
-    print("  colour   accuracy %   (occlusion <= 60 %)" + ("   paper Table I" if with_paper else ""))
+    print("  colour   accuracy %          95 % interval   (occlusion <= 60 %)" + ("   paper Table I" if with_paper else ""))
     for c in COLORS:
+        lo, hi = res.accuracy_interval_pct(c)
         line = (f"  {c:7s}  {res.accuracy_pct(c):6.1f} ({res.per_color_found[c]}/{res.per_color_total[c]})"
-                f"   {res.accuracy_pct(c, max_occlusion_60=True):6.1f}")
+                f"   {lo:5.1f}-{hi:5.1f}     {res.accuracy_pct(c, max_occlusion_60=True):6.1f}")
         if with_paper:
-            line += f"          {PAPER_ACCURACY_PCT[c]:.1f}"
+            line += f"                {PAPER_ACCURACY_PCT[c]:.1f}"
         print(line)
+    fp_lo, fp_hi = res.false_positive_rate_interval()
     print(f"  false positives per image: {res.n_false_positives / res.n_images:.3f} "
-          f"({res.n_false_positives} in {res.n_images})")
+          f"({res.n_false_positives} in {res.n_images}; 95 % interval {fp_lo:.3f}-{fp_hi:.3f})")
     print(f"  markers found (recall >= 90 % in every 10 % bin) up to occlusion: {res.found_up_to_occlusion():.1f}")
     print("  recall by occlusion bin: " + " ".join(
         f"{10 * b}-{10 * b + 10}%:{f}/{t}" for b, (f, t) in enumerate(zip(res.occ_found, res.occ_total)) if t))
@@ -208,6 +214,42 @@ def render_bench(seed: int, frames_per_file: int = 6, overrides: tuple[str, ...]
           f"with predicted-position hint {np.median(t_hint):.2f} ms")
 
 
+def accuracy_over_seeds(seeds: list[int], *, scale: float = 1.0) -> None:
+    """The blob pipeline's per-colour accuracy and false positives per image on the paper-geometry and approach
+    sets of each seed, then pooled over the seeds with 95 % intervals (:func:`vision.evaluate.wilson_interval`,
+    :func:`vision.evaluate.poisson_rate_interval`): how far one seed's 300 images can move the figures."""
+    det = MarkerDetector()
+    pooled = {"paper geometry": SetResult.empty(COLORS), "approach geometry": SetResult.empty(COLORS)}
+    print(f"\n== blob pipeline over seeds {', '.join(map(str, seeds))}: accuracy % per colour "
+          f"({' / '.join(COLORS)}), false positives per image")
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        sets = {"paper geometry": paper_set(rng, scale), "approach geometry": approach_set(rng, 1)}
+        for name, photos in sets.items():
+            res = run_set(photos, det.detect, COLORS)
+            _pool(pooled[name], res)
+            print(f"  seed {seed:3d}  {name:18s} " + " / ".join(f"{res.accuracy_pct(c):5.1f}" for c in COLORS)
+                  + f"   FP {res.n_false_positives / res.n_images:.3f} ({res.n_false_positives} in {res.n_images})")
+    for name, res in pooled.items():
+        print(f"  pooled    {name:18s} " + " / ".join(
+            f"{res.accuracy_pct(c):5.1f} [{res.accuracy_interval_pct(c)[0]:.1f}-{res.accuracy_interval_pct(c)[1]:.1f}]"
+            for c in COLORS)
+            + "   FP {:.3f} [{:.3f}-{:.3f}] ({} in {})".format(res.n_false_positives / res.n_images,
+                                                              *res.false_positive_rate_interval(),
+                                                              res.n_false_positives, res.n_images))
+
+
+def _pool(total: SetResult, part: SetResult) -> None:
+    """Add ``part``'s per-colour counts, images and false positives to ``total``."""
+    for c in COLORS:
+        total.per_color_found[c] += part.per_color_found[c]
+        total.per_color_total[c] += part.per_color_total[c]
+        total.per_color_found_le60[c] += part.per_color_found_le60[c]
+        total.per_color_total_le60[c] += part.per_color_total_le60[c]
+    total.n_images += part.n_images
+    total.n_false_positives += part.n_false_positives
+
+
 def _range_bin(r):
     return min(APPROACH_RANGES_M, key=lambda x: abs(x - r))
 
@@ -221,8 +263,14 @@ def main(argv=None):
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override for the project-renderer part, e.g. camera.antialiasing_samples=1 "
                          "(repeatable)")
+    ap.add_argument("--accuracy-seeds", type=int, nargs="+", metavar="SEED",
+                    help="only the blob pipeline's accuracy and false positives on the paper and approach sets of "
+                         "each seed, and pooled over them with 95 %% intervals (about a minute a seed)")
     a = ap.parse_args(argv)
     print(policy_line(retain_freed_memory()))
+    if a.accuracy_seeds:
+        accuracy_over_seeds(a.accuracy_seeds, scale=1 / 3 if a.quick else 1.0)
+        return
     render_bench(a.seed, frames_per_file=a.frames, overrides=tuple(a.overrides))
     if a.render_only:
         return

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import gammaincinv, ndtri
 
 MATCH_MARGIN_PX = 2
 
@@ -53,6 +54,43 @@ def score_image(detections, truths, *, match_margin_px: int = MATCH_MARGIN_PX) -
         elif not any_marker:
             fp += 1
     return ImageScore(found=tuple(found), n_false_positives=fp)
+
+
+def wilson_interval(successes: int, trials: int, *, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (k successes in n trials), the fractions (lo, hi):
+
+        centre = (k + z^2 / 2) / (n + z^2),   half width = z sqrt(k (n - k) / n + z^2 / 4) / (n + z^2)
+
+    z the standard normal quantile at (1 + confidence) / 2.  Unlike the normal approximation k / n +- z sqrt(...)
+    it stays inside [0, 1] and keeps close to its nominal coverage near 0 and 1, where detection rates of 95-100 %
+    out of a few hundred markers lie (Brown, Cai and DasGupta, Statistical Science 16, 2001).  (nan, nan) for
+    n = 0."""
+    if trials <= 0:
+        return math.nan, math.nan
+    if not 0 <= successes <= trials:
+        raise ValueError(f"wilson_interval: successes {successes} must lie in 0..trials ({trials})")
+    z = float(ndtri(0.5 * (1.0 + confidence)))
+    n, k, z2 = float(trials), float(successes), z * z
+    centre = (k + z2 / 2.0) / (n + z2)
+    half = z * math.sqrt(k * (n - k) / n + z2 / 4.0) / (n + z2)
+    return max(centre - half, 0.0), min(centre + half, 1.0)
+
+
+def poisson_rate_interval(events: int, exposure: float, *, confidence: float = 0.95) -> tuple[float, float]:
+    """Exact (Garwood) interval of a Poisson rate, ``events`` counted over ``exposure`` units (false positives
+    over images), (lo, hi) per unit:
+
+        lo = G^-1(k, a / 2) / exposure (0 for k = 0),   hi = G^-1(k + 1, 1 - a / 2) / exposure,   a = 1 - confidence
+
+    G^-1(s, q) the inverse of the regularised lower incomplete gamma function, so that chi^2_{2s}(q) / 2 = G^-1(s, q):
+    the usual chi-square form of the interval."""
+    if exposure <= 0:
+        raise ValueError(f"poisson_rate_interval: exposure {exposure} must be positive (the number of images)")
+    if events < 0:
+        raise ValueError(f"poisson_rate_interval: events {events} must be >= 0")
+    alpha = 1.0 - confidence
+    lo = 0.0 if events == 0 else float(gammaincinv(events, alpha / 2.0))
+    return lo / exposure, float(gammaincinv(events + 1, 1.0 - alpha / 2.0)) / exposure
 
 
 OCCLUSION_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
@@ -106,6 +144,18 @@ class SetResult:
         f = (self.per_color_found_le60 if max_occlusion_60 else self.per_color_found)[color]
         n = (self.per_color_total_le60 if max_occlusion_60 else self.per_color_total)[color]
         return 100.0 * f / n if n else float("nan")
+
+    def accuracy_interval_pct(self, color: str, *, max_occlusion_60: bool = False,
+                              confidence: float = 0.95) -> tuple[float, float]:
+        """:func:`wilson_interval` of :meth:`accuracy_pct`, percent."""
+        f = (self.per_color_found_le60 if max_occlusion_60 else self.per_color_found)[color]
+        n = (self.per_color_total_le60 if max_occlusion_60 else self.per_color_total)[color]
+        lo, hi = wilson_interval(f, n, confidence=confidence)
+        return 100.0 * lo, 100.0 * hi
+
+    def false_positive_rate_interval(self, *, confidence: float = 0.95) -> tuple[float, float]:
+        """:func:`poisson_rate_interval` of the false positives per image."""
+        return poisson_rate_interval(self.n_false_positives, self.n_images, confidence=confidence)
 
     def found_up_to_occlusion(self, *, min_recall: float = 0.9) -> float:
         """Largest occlusion fraction such that every 10 percent bin up to it has recall >= min_recall."""
