@@ -838,7 +838,10 @@ def feature_planes(img: np.ndarray, params: FeatureParams = FeatureParams(), *,
     if bw > 1 or bh > 1:
         img = cv2.blur(img, (bw, bh))
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
-    h, s, v = (cv2.extractChannel(hsv, k) for k in range(3))     # cv2.split: 2.5-4x the time here
+    # the three planes in one pass over the interleaved image (three cv2.extractChannel calls: 1.6x the time;
+    # cv2.split: 2.5-4x)
+    h, s, v = (np.empty(hsv.shape[:2], np.uint8) for _ in range(3))
+    cv2.mixChannels([hsv], [h, s, v], [0, 0, 1, 1, 2, 2])
     chroma = cv2.multiply(s, v, scale=1.0 / 255.0)
     H, W = v.shape
     k = params.bg_downsample
@@ -1065,14 +1068,21 @@ def _filled_blob(cnt, *, box: tuple[int, int, int, int], mask: np.ndarray, origi
     return cv2.min(blob, mask[my:my + bh, mx:mx + bw], dst=blob)
 
 
-def _otsu_classes(values: np.ndarray) -> tuple[int, np.ndarray, float] | None:
-    """Otsu's split of ``values`` (uint8, 1-D): its level, the mask of the upper class and the distance between
-    the two classes' means (levels); None where one class is empty."""
+def _otsu_classes(values: np.ndarray) -> tuple[int, float] | None:
+    """Otsu's split of ``values`` (uint8, 1-D): its level (the upper class is above it) and the distance between
+    the two classes' means (levels); None where one class is empty.
+
+    The means come from the values' histogram: integer sums over integer counts, exactly the quotients that
+    averaging the two classes' values would give (a sum of fewer than 2**53 small integers is exact in float64)."""
     level, _ = cv2.threshold(values.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    high = values > level
-    if high.all() or not high.any():
+    lvl = int(level)
+    hist = np.bincount(values, minlength=U8_LEVELS)
+    n_high = int(hist[lvl + 1:].sum())
+    n_low = values.size - n_high
+    if n_high == 0 or n_low == 0:
         return None
-    return int(level), high, float(values[high].mean() - values[~high].mean())
+    levels = np.arange(U8_LEVELS)
+    return lvl, int(hist[lvl + 1:] @ levels[lvl + 1:]) / n_high - int(hist[:lvl + 1] @ levels[:lvl + 1]) / n_low
 
 
 def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -1080,7 +1090,7 @@ def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) 
     (a flood fill from one pixel of each seed blob: the cost scales with the grown area, not the frame)."""
     lo = cv2.bitwise_or(loose_mask, mask)
     for cnt in cv2.findContours(seeds, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]:
-        x, y = (int(c) for c in cnt[0, 0])
+        x, y = cnt[0, 0].tolist()
         if lo[y, x] == 255:
             cv2.floodFill(lo, None, (x, y), 128, flags=8)
     return cv2.compare(lo, 128, cv2.CMP_EQ)
@@ -1158,11 +1168,12 @@ def _coverage_weighted_centre(chroma: np.ndarray, *, blob: np.ndarray, base: flo
     than the binary centroid.  ``chroma`` and ``blob`` are the blob's bounding-box crops, ``origin`` the crop's
     top-left pixel in the image; ``fallback`` when no pixel stands above ``base``.
     """
-    w = cv2.max(cv2.subtract(chroma, base, dtype=cv2.CV_32F), 0.0)
-    interior = cv2.erode(blob, np.ones((3, 3), np.uint8))
+    # c - base on the blob's pixels, 0 elsewhere (the masked subtract leaves the zeros it is given)
+    w = cv2.subtract(chroma, base, dst=np.zeros(chroma.shape, np.float32), mask=blob, dtype=cv2.CV_32F)
+    w = cv2.max(w, 0.0)
+    interior = cv2.erode(blob, _square_kernel(3))
     if cv2.countNonZero(interior):
         w = cv2.min(w, max(cv2.mean(chroma, mask=interior)[0] - base, 1e-6))
-    w[blob == 0] = 0.0
     m = cv2.moments(w)
     if m["m00"] <= 0.0:
         return fallback
@@ -1353,7 +1364,7 @@ class MarkerDetector:
                 absorbed = float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
                 classes = _otsu_classes(sat[by:by + bh, bx:bx + bw][blob > 0])
                 if absorbed < lc.min_darkening_dn or (classes is not None
-                                                      and classes[2] > lc.max_class_separation_dn):
+                                                      and classes[1] > lc.max_class_separation_dn):
                     reject("contrast")
                     return False
             M = bp.local_noise_margin_px
@@ -1402,11 +1413,10 @@ class MarkerDetector:
                 return False
             bx, by, blob = last_blob                                # every reason to split comes after the fill
             bh, bw = blob.shape
-            inside = blob > 0
-            if np.count_nonzero(inside) < spp.min_area_px:
+            if cv2.countNonZero(blob) < spp.min_area_px:
                 return False
             c_blob = sat[by:by + bh, bx:bx + bw]
-            level, _ = cv2.threshold(c_blob[inside].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+            level, _ = cv2.threshold(c_blob[blob > 0].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
             if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
                 return False
             part = best_part(blob, box=(bx, by), level=int(level), color=color, source="split", reject=reject)
@@ -1448,11 +1458,14 @@ class MarkerDetector:
             if values.size < spp.min_area_px:
                 return
             classes = _otsu_classes(values)
-            if classes is None or classes[2] < spp.merged_min_separation_dn:
+            if classes is None or classes[1] < spp.merged_min_separation_dn:
                 return
-            level, high, _ = classes
-            ys, xs = np.nonzero(inside)
-            off = math.hypot(xs[high].mean() + bx + 0.5 + x0 - d.u_px, ys[high].mean() + by + 0.5 + y0 - d.v_px)
+            level = classes[0]
+            # the upper class's centroid, from the binary moments of its pixels (exact integer sums)
+            upper = cv2.moments(cv2.bitwise_and(_at_least(sat[by:by + blob.shape[0], bx:bx + blob.shape[1]], level + 1),
+                                                blob), binaryImage=True)
+            off = math.hypot(upper["m10"] / upper["m00"] + bx + 0.5 + x0 - d.u_px,
+                             upper["m01"] / upper["m00"] + by + 0.5 + y0 - d.v_px)
             if off < spp.merged_min_offset_major_frac * d.radius_px:
                 return
             part = best_part(blob, box=(bx, by), level=level, color=color, source="merged", reject=reject)
@@ -1498,7 +1511,7 @@ class MarkerDetector:
                 if cal.val_min > hp.clipped_val_dn:
                     extra = cv2.bitwise_and(extra, _at_least(v_c, cal.val_min))
                 seed_mask = cv2.bitwise_or(seed_mask, extra)
-            seeds = cv2.erode(seed_mask, np.ones((hp.seed_core_px, hp.seed_core_px), np.uint8))
+            seeds = cv2.erode(seed_mask, _square_kernel(hp.seed_core_px))
             if cv2.countNonZero(seeds):
                 grown = _grown_mask(loose_mask=loose, seeds=seeds, mask=mask)
                 accepted = np.zeros_like(mask)
