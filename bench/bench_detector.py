@@ -16,7 +16,9 @@ alternately per image, and their median per-image ratio (a figure the host's
 load moves far less than the milliseconds); then position-fix errors.  Each accuracy comes with its 95 % Wilson
 interval and the false positives per image with their exact Poisson one: with about 300 markers of a colour, one
 seed's figure carries +-1-2 points of chance, so a 98 % target is read against the interval, and
-``--accuracy-seeds`` pools several seeds' sets.
+``--accuracy-seeds`` pools several seeds' sets.  A marker counts as found wherever in its mask the detection's
+centre lands, so each set also prints the centre errors of the markers found (all, and the unoccluded ones): a
+change can keep every count and still move centres by many pixels.
 """
 from __future__ import annotations
 
@@ -72,6 +74,11 @@ def print_result(name, res, *, with_paper: bool):
     fp_lo, fp_hi = res.false_positive_rate_interval()
     print(f"  false positives per image: {res.n_false_positives / res.n_images:.3f} "
           f"({res.n_false_positives} in {res.n_images}; 95 % interval {fp_lo:.3f}-{fp_hi:.3f})")
+    for label, errs in (("all", res.centre_errors_px), ("unoccluded", res.centre_errors_unoccluded_px)):
+        if errs:
+            e = np.asarray(errs)
+            print(f"  centre error of the markers found, {label} ({e.size}): median {np.median(e):.2f} px, "
+                  f"90 % {np.percentile(e, 90):.2f}, max {e.max():.2f}")
     print(f"  markers found (recall >= 90 % in every 10 % bin) up to occlusion: {res.found_up_to_occlusion():.1f}")
     print("  recall by occlusion bin: " + " ".join(
         f"{10 * b}-{10 * b + 10}%:{f}/{t}" for b, (f, t) in enumerate(zip(res.occ_found, res.occ_total)) if t))
@@ -237,6 +244,10 @@ def accuracy_over_seeds(seeds: list[int], *, scale: float = 1.0) -> None:
             + "   FP {:.3f} [{:.3f}-{:.3f}] ({} in {})".format(res.n_false_positives / res.n_images,
                                                               *res.false_positive_rate_interval(),
                                                               res.n_false_positives, res.n_images))
+        e = np.asarray(res.centre_errors_unoccluded_px)
+        if e.size:
+            print(f"            centre error of the unoccluded markers found ({e.size}): median {np.median(e):.2f} px, "
+                  f"90 % {np.percentile(e, 90):.2f}, max {e.max():.2f}")
 
 
 def _pool(total: SetResult, part: SetResult) -> None:
@@ -248,6 +259,8 @@ def _pool(total: SetResult, part: SetResult) -> None:
         total.per_color_total_le60[c] += part.per_color_total_le60[c]
     total.n_images += part.n_images
     total.n_false_positives += part.n_false_positives
+    total.centre_errors_px.extend(part.centre_errors_px)
+    total.centre_errors_unoccluded_px.extend(part.centre_errors_unoccluded_px)
 
 
 def _range_bin(r):

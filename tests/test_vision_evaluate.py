@@ -43,3 +43,36 @@ def test_poisson_rate_interval_is_conservative():
     k = rng.poisson(0.017 * 300, size=3000)
     covered = np.mean([lo <= 0.017 <= hi for lo, hi in (poisson_rate_interval(int(x), 300.0) for x in k)])
     assert covered >= 0.95
+
+
+def _disc_truth(*, color: str, u_px: float, v_px: float, radius_px: int, visible_fraction: float = 1.0):
+    """A ground-truth marker as vision.evaluate reads it: a disc mask in its bounding box."""
+    from types import SimpleNamespace
+    x0, y0 = int(u_px) - radius_px, int(v_px) - radius_px
+    yy, xx = np.mgrid[y0:y0 + 2 * radius_px + 1, x0:x0 + 2 * radius_px + 1]
+    mask = (xx + 0.5 - u_px) ** 2 + (yy + 0.5 - v_px) ** 2 <= radius_px ** 2
+    return SimpleNamespace(color=color, u_px=u_px, v_px=v_px, bbox=(x0, y0, x0 + 2 * radius_px + 1,
+                                                                      y0 + 2 * radius_px + 1),
+                           mask=mask, scored=True, visible_fraction=visible_fraction)
+
+
+def test_a_match_records_how_far_its_centre_landed():
+    # two markers: one found 3-4-5 px off its centre (still inside its disc), one missed; a detection elsewhere
+    from sim.messages import MarkerDetection
+    from vision.evaluate import SetResult, score_image
+    truths = [_disc_truth(color="red", u_px=100.5, v_px=80.5, radius_px=10),
+              _disc_truth(color="blue", u_px=200.5, v_px=80.5, radius_px=10, visible_fraction=0.5)]
+    dets = [MarkerDetection(color="red", u_px=103.5, v_px=84.5, radius_px=10.0, score=0.9),
+            MarkerDetection(color="blue", u_px=300.0, v_px=300.0, radius_px=5.0, score=0.8)]
+    s = score_image(dets, truths)
+    assert s.found == (True, False) and s.n_false_positives == 1
+    assert s.centre_error_px[0] == pytest.approx(5.0) and math.isnan(s.centre_error_px[1])
+    # the set keeps the errors of the markers found, and apart those of the unoccluded ones
+    res = SetResult.empty(("red", "blue"))
+    from types import SimpleNamespace
+    res.add(SimpleNamespace(markers=truths, condition="normal", occluded=False), dets, 1.0)
+    truths[1].visible_fraction = 0.5
+    found_half = [MarkerDetection(color="blue", u_px=201.5, v_px=80.5, radius_px=10.0, score=0.9)]
+    res.add(SimpleNamespace(markers=truths, condition="normal", occluded=True), found_half, 1.0)
+    assert res.centre_errors_px == pytest.approx([5.0, 1.0])
+    assert res.centre_errors_unoccluded_px == pytest.approx([5.0])

@@ -1,12 +1,15 @@
 """Scoring detections against ground truth, and the paper-style accuracy experiment.
 
 Ground truth objects need: ``color``, ``bbox`` (x0, y0, x1, y1), ``mask``
-(bool crop of the unoccluded marker), ``scored`` and ``visible_fraction``
-(see ``tests/photo_synth.py``).  A detection matches a marker when it has
-the marker's colour and its centre pixel lies in the marker mask dilated by
-``match_margin_px``; matching is one-to-one, best score first.  Every
-unmatched detection is a false positive, except one on a marker that is not
-scored (cut by the image border or smaller than 4 px).
+(bool crop of the unoccluded marker), ``scored``, ``visible_fraction`` and
+``u_px``, ``v_px`` (the projected centre; see ``tests/photo_synth.py``).  A
+detection matches a marker when it has the marker's colour and its centre
+pixel lies in the marker mask dilated by ``match_margin_px``; matching is
+one-to-one, best score first.  Every unmatched detection is a false positive,
+except one on a marker that is not scored (cut by the image border or smaller
+than 4 px).  Found or not says nothing of where the centre landed (anywhere in
+the mask passes), so each match also records its centre error: a change that
+finds as many markers can still move their centres by many pixels.
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ MATCH_MARGIN_PX = 2
 class ImageScore:
     found: tuple[bool, ...]          # per ground-truth marker
     n_false_positives: int
+    centre_error_px: tuple[float, ...] = ()   # per ground-truth marker: |matched centre - true centre|, px (nan: none)
 
 
 def _inside(det, truth, margin_px: int) -> bool:
@@ -39,6 +43,7 @@ def _inside(det, truth, margin_px: int) -> bool:
 
 def score_image(detections, truths, *, match_margin_px: int = MATCH_MARGIN_PX) -> ImageScore:
     found = [False] * len(truths)
+    error = [math.nan] * len(truths)
     fp = 0
     for d in sorted(detections, key=lambda d: -d.score):
         hit = None
@@ -51,9 +56,10 @@ def score_image(detections, truths, *, match_margin_px: int = MATCH_MARGIN_PX) -
                     break
         if hit is not None:
             found[hit] = True
+            error[hit] = math.hypot(d.u_px - truths[hit].u_px, d.v_px - truths[hit].v_px)
         elif not any_marker:
             fp += 1
-    return ImageScore(found=tuple(found), n_false_positives=fp)
+    return ImageScore(found=tuple(found), n_false_positives=fp, centre_error_px=tuple(error))
 
 
 def wilson_interval(successes: int, trials: int, *, confidence: float = 0.95) -> tuple[float, float]:
@@ -93,6 +99,9 @@ def poisson_rate_interval(events: int, exposure: float, *, confidence: float = 0
     return lo / exposure, float(gammaincinv(events + 1, 1.0 - alpha / 2.0)) / exposure
 
 
+UNOCCLUDED_VISIBLE_FRACTION = 0.99   # a marker counts as unoccluded for the centre errors from this visible share
+
+
 OCCLUSION_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 
 
@@ -110,12 +119,15 @@ class SetResult:
     per_color_found_le60: dict = None
     per_color_total_le60: dict = None
     times_ms: list = None
+    centre_errors_px: list = None    # of the scored markers found, px
+    centre_errors_unoccluded_px: list = None   # ... of those at least UNOCCLUDED_VISIBLE_FRACTION visible
 
     @classmethod
     def empty(cls, colors) -> "SetResult":
         z = {c: 0 for c in colors}
         return cls(per_color_found=dict(z), per_color_total=dict(z), per_condition={}, occ_found=[0] * 10,
-                   occ_total=[0] * 10, per_color_found_le60=dict(z), per_color_total_le60=dict(z), times_ms=[])
+                   occ_total=[0] * 10, per_color_found_le60=dict(z), per_color_total_le60=dict(z), times_ms=[],
+                   centre_errors_px=[], centre_errors_unoccluded_px=[])
 
     def add(self, photo, detections, elapsed_ms: float) -> ImageScore:
         s = score_image(detections, photo.markers)
@@ -124,11 +136,15 @@ class SetResult:
         self.times_ms.append(elapsed_ms)
         key = (photo.condition, photo.occluded)
         cell = self.per_condition.setdefault(key, [0, 0])
-        for t, f in zip(photo.markers, s.found):
+        for t, f, err in zip(photo.markers, s.found, s.centre_error_px):
             if not t.scored:
                 continue
             self.per_color_total[t.color] += 1
             self.per_color_found[t.color] += f
+            if f:
+                self.centre_errors_px.append(err)
+                if t.visible_fraction >= UNOCCLUDED_VISIBLE_FRACTION:
+                    self.centre_errors_unoccluded_px.append(err)
             cell[0] += f
             cell[1] += 1
             occ = 1.0 - t.visible_fraction
