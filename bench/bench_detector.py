@@ -76,9 +76,7 @@ def print_result(name, res, *, with_paper: bool):
           f"({res.n_false_positives} in {res.n_images}; 95 % interval {fp_lo:.3f}-{fp_hi:.3f})")
     for label, errs in (("all", res.centre_errors_px), ("unoccluded", res.centre_errors_unoccluded_px)):
         if errs:
-            e = np.asarray(errs)
-            print(f"  centre error of the markers found, {label} ({e.size}): median {np.median(e):.2f} px, "
-                  f"90 % {np.percentile(e, 90):.2f}, max {e.max():.2f}")
+            print(f"  centre error of the markers found, {label} {_centre_errors(errs)}")
     print(f"  markers found (recall >= 90 % in every 10 % bin) up to occlusion: {res.found_up_to_occlusion():.1f}")
     print("  recall by occlusion bin: " + " ".join(
         f"{10 * b}-{10 * b + 10}%:{f}/{t}" for b, (f, t) in enumerate(zip(res.occ_found, res.occ_total)) if t))
@@ -234,33 +232,25 @@ def accuracy_over_seeds(seeds: list[int], *, scale: float = 1.0) -> None:
         sets = {"paper geometry": paper_set(rng, scale), "approach geometry": approach_set(rng, 1)}
         for name, photos in sets.items():
             res = run_set(photos, det.detect, COLORS)
-            _pool(pooled[name], res)
+            pooled[name].extend(res)
             print(f"  seed {seed:3d}  {name:18s} " + " / ".join(f"{res.accuracy_pct(c):5.1f}" for c in COLORS)
                   + f"   FP {res.n_false_positives / res.n_images:.3f} ({res.n_false_positives} in {res.n_images})")
     for name, res in pooled.items():
+        intervals = {c: res.accuracy_interval_pct(c) for c in COLORS}
         print(f"  pooled    {name:18s} " + " / ".join(
-            f"{res.accuracy_pct(c):5.1f} [{res.accuracy_interval_pct(c)[0]:.1f}-{res.accuracy_interval_pct(c)[1]:.1f}]"
-            for c in COLORS)
+            f"{res.accuracy_pct(c):5.1f} [{intervals[c][0]:.1f}-{intervals[c][1]:.1f}]" for c in COLORS)
             + "   FP {:.3f} [{:.3f}-{:.3f}] ({} in {})".format(res.n_false_positives / res.n_images,
                                                               *res.false_positive_rate_interval(),
                                                               res.n_false_positives, res.n_images))
-        e = np.asarray(res.centre_errors_unoccluded_px)
-        if e.size:
-            print(f"            centre error of the unoccluded markers found ({e.size}): median {np.median(e):.2f} px, "
-                  f"90 % {np.percentile(e, 90):.2f}, max {e.max():.2f}")
+        if res.centre_errors_unoccluded_px:
+            print(f"            centre error of the unoccluded markers found "
+                  f"{_centre_errors(res.centre_errors_unoccluded_px)}")
 
 
-def _pool(total: SetResult, part: SetResult) -> None:
-    """Add ``part``'s per-colour counts, images and false positives to ``total``."""
-    for c in COLORS:
-        total.per_color_found[c] += part.per_color_found[c]
-        total.per_color_total[c] += part.per_color_total[c]
-        total.per_color_found_le60[c] += part.per_color_found_le60[c]
-        total.per_color_total_le60[c] += part.per_color_total_le60[c]
-    total.n_images += part.n_images
-    total.n_false_positives += part.n_false_positives
-    total.centre_errors_px.extend(part.centre_errors_px)
-    total.centre_errors_unoccluded_px.extend(part.centre_errors_unoccluded_px)
+def _centre_errors(errors_px) -> str:
+    """'(n): median, 90th percentile and largest' of centre errors, px."""
+    e = np.asarray(errors_px)
+    return f"({e.size}): median {np.median(e):.2f} px, 90 % {np.percentile(e, 90):.2f}, max {e.max():.2f}"
 
 
 def _range_bin(r):
@@ -278,7 +268,7 @@ def main(argv=None):
                          "(repeatable)")
     ap.add_argument("--accuracy-seeds", type=int, nargs="+", metavar="SEED",
                     help="only the blob pipeline's accuracy and false positives on the paper and approach sets of "
-                         "each seed, and pooled over them with 95 %% intervals (about a minute a seed)")
+                         "each seed, and pooled over them with 95 %% intervals (about 2 minutes a seed)")
     a = ap.parse_args(argv)
     print(policy_line(retain_freed_memory()))
     if a.accuracy_seeds:

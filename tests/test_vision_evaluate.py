@@ -71,8 +71,27 @@ def test_a_match_records_how_far_its_centre_landed():
     res = SetResult.empty(("red", "blue"))
     from types import SimpleNamespace
     res.add(SimpleNamespace(markers=truths, condition="normal", occluded=False), dets, 1.0)
-    truths[1].visible_fraction = 0.5
     found_half = [MarkerDetection(color="blue", u_px=201.5, v_px=80.5, radius_px=10.0, score=0.9)]
     res.add(SimpleNamespace(markers=truths, condition="normal", occluded=True), found_half, 1.0)
     assert res.centre_errors_px == pytest.approx([5.0, 1.0])
     assert res.centre_errors_unoccluded_px == pytest.approx([5.0])
+
+
+def test_pooled_results_equal_one_result_over_both_sets():
+    from types import SimpleNamespace
+    from sim.messages import MarkerDetection
+    from vision.evaluate import SetResult
+    photos = [SimpleNamespace(markers=[_disc_truth(color="red", u_px=100.5, v_px=80.5, radius_px=10)],
+                              condition="normal", occluded=False),
+              SimpleNamespace(markers=[_disc_truth(color="red", u_px=60.5, v_px=60.5, radius_px=8,
+                                                   visible_fraction=0.3)], condition="glare", occluded=True)]
+    dets = [[MarkerDetection(color="red", u_px=101.5, v_px=80.5, radius_px=10.0, score=0.9)],
+            [MarkerDetection(color="red", u_px=20.0, v_px=20.0, radius_px=8.0, score=0.9)]]
+    one, a, b = (SetResult.empty(("red",)) for _ in range(3))
+    for p, d in zip(photos, dets):
+        one.add(p, d, 1.0)
+    a.add(photos[0], dets[0], 1.0)
+    b.add(photos[1], dets[1], 1.0)
+    a.extend(b)
+    assert a == one
+    assert (a.per_color_found["red"], a.per_color_total["red"], a.n_false_positives) == (1, 2, 1)

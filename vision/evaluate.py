@@ -156,6 +156,25 @@ class SetResult:
                 self.per_color_found_le60[t.color] += f
         return s
 
+    def extend(self, other: "SetResult") -> None:
+        """Add ``other``'s counts, bins, times and centre errors to this result (several sets pooled)."""
+        for c in self.per_color_total:
+            self.per_color_found[c] += other.per_color_found[c]
+            self.per_color_total[c] += other.per_color_total[c]
+            self.per_color_found_le60[c] += other.per_color_found_le60[c]
+            self.per_color_total_le60[c] += other.per_color_total_le60[c]
+        for key, (f, t) in other.per_condition.items():
+            cell = self.per_condition.setdefault(key, [0, 0])
+            cell[0] += f
+            cell[1] += t
+        self.occ_found = [a + b for a, b in zip(self.occ_found, other.occ_found)]
+        self.occ_total = [a + b for a, b in zip(self.occ_total, other.occ_total)]
+        self.n_images += other.n_images
+        self.n_false_positives += other.n_false_positives
+        self.times_ms.extend(other.times_ms)
+        self.centre_errors_px.extend(other.centre_errors_px)
+        self.centre_errors_unoccluded_px.extend(other.centre_errors_unoccluded_px)
+
     def accuracy_pct(self, color: str, *, max_occlusion_60: bool = False) -> float:
         f = (self.per_color_found_le60 if max_occlusion_60 else self.per_color_found)[color]
         n = (self.per_color_total_le60 if max_occlusion_60 else self.per_color_total)[color]
