@@ -305,6 +305,21 @@ def test_vision_min_channel_is_the_per_pixel_minimum(shape):
     assert np.array_equal(min_channel(img[:, ::-1]), img[:, ::-1].min(axis=2))      # a non-contiguous view
 
 
+def test_moment_ellipse_of_plain_moments_equals_that_of_binary_moments():
+    """The detector takes the fast (non-binary) cv2.moments of its 0/1 blobs and forms the central moments from the
+    raw ones: the ellipse must be the binaryImage=True one bit for bit, on blobs from 1 px to a sky-sized one."""
+    import cv2
+    from vision.detector import _moment_ellipse
+    rng = np.random.default_rng(11)
+    shapes = [(1, 1), (2, 3), (7, 5), (40, 33), (100, 100), (131, 640)]
+    for k, shape in enumerate(shapes * 20):
+        blob = (rng.random(shape) < rng.uniform(0.05, 0.95)).astype(np.uint8)
+        if k % 3 == 0:                                  # a solid disc, as most markers' blobs are
+            blob[:] = 0
+            cv2.circle(blob, (shape[1] // 2, shape[0] // 2), max(min(shape) // 2 - 1, 0), 1, thickness=-1)
+        fast, binary = _moment_ellipse(cv2.moments(blob)), _moment_ellipse(cv2.moments(blob, binaryImage=True))
+        assert fast == binary, (shape, fast, binary)
+
 def test_channel_masks_equal_the_inrange_mask_for_every_colour_range():
     """The detector's split-channel masks (a hue look-up, chroma and V thresholds) against cv2.inRange on the
     three-channel features, for the calibrated ranges (red wraps through hue 0) and random features."""

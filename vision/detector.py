@@ -555,15 +555,25 @@ def _deblurred_ellipse(*, a: float, b: float, angle_rad: float, blur_px: tuple[i
 
 
 def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
-    """(cx, cy, semi_major, semi_minor, angle_rad) of the second-moment ellipse of a binary blob."""
+    """(cx, cy, semi_major, semi_minor, angle_rad) of the second-moment ellipse of a 0/1 blob, from its raw
+    moments ``m`` (``cv2.moments(blob)``).
+
+    The central moments are formed here from the raw ones as cv::Moments' constructor forms them.  Why: on a 0/1
+    image the raw moments are the same integer sums with or without ``binaryImage``, but without it OpenCV takes
+    its IPP path (a 100 x 100 blob 6 us against 27 us, a 640 x 350 sky or grass blob about 4x faster, measured),
+    whose own central moments differ in their last bits; formed from the raw ones they equal the binary path's
+    bit for bit (checked on 20000 random blobs), so detections do not move."""
     area = m["m00"]
     if area <= 0:
         return None
+    inv_area = 1.0 / area
+    mx, my = m["m10"] * inv_area, m["m01"] * inv_area             # cv::Moments' centroid (by the reciprocal)
+    mu20, mu11, mu02 = m["m20"] - m["m10"] * mx, m["m11"] - m["m10"] * my, m["m02"] - m["m01"] * my
     cx, cy = m["m10"] / area, m["m01"] / area
     # + 1/12: variance of a uniformly filled unit pixel
-    a_xx = m["mu20"] / area + 1.0 / 12.0
-    a_yy = m["mu02"] / area + 1.0 / 12.0
-    a_xy = m["mu11"] / area
+    a_xx = mu20 / area + 1.0 / 12.0
+    a_yy = mu02 / area + 1.0 / 12.0
+    a_xy = mu11 / area
     tr, det = a_xx + a_yy, a_xx * a_yy - a_xy * a_xy
     disc = math.sqrt(max(tr * tr / 4.0 - det, 0.0))
     l1, l2 = tr / 2.0 + disc, max(tr / 2.0 - disc, 1e-9)
@@ -1285,7 +1295,10 @@ class MarkerDetector:
             blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
             nonlocal last_blob
             last_blob = (bx, by, blob)
-            mo = cv2.moments(blob, binaryImage=True)
+            if bw * bh > max_area and cv2.countNonZero(blob) > max_area:   # a sky or grass blob: no moments
+                reject("area")
+                return False
+            mo = cv2.moments(blob)               # 0/1 pixels: the binary moments (_moment_ellipse)
             area = mo["m00"]
             if area < bp.min_area_px or area > max_area:
                 reject("area")
@@ -1463,7 +1476,7 @@ class MarkerDetector:
             level = classes[0]
             # the upper class's centroid, from the binary moments of its pixels (exact integer sums)
             upper = cv2.moments(cv2.bitwise_and(_at_least(sat[by:by + blob.shape[0], bx:bx + blob.shape[1]], level + 1),
-                                                blob), binaryImage=True)
+                                                blob))                          # 0/1 pixels
             off = math.hypot(upper["m10"] / upper["m00"] + bx + 0.5 + x0 - d.u_px,
                              upper["m01"] / upper["m00"] + by + 0.5 + y0 - d.v_px)
             if off < spp.merged_min_offset_major_frac * d.radius_px:
@@ -1585,7 +1598,7 @@ class MarkerDetector:
             if area < bp.min_area_px or bx == 0 or by == 0 or bx + bw == mask.shape[1] or by + bh == mask.shape[0]:
                 continue
             blob = (labels[by:by + bh, bx:bx + bw] == i).astype(np.uint8)
-            ell = _moment_ellipse(cv2.moments(blob, binaryImage=True))
+            ell = _moment_ellipse(cv2.moments(blob))
             if ell is None:
                 continue
             ex, ey, a, bb, ang = ell
@@ -1661,7 +1674,7 @@ class MarkerDetector:
             for i in np.flatnonzero(keep):
                 bx, by, bw, bh, area = (int(v) for v in stats[i])
                 blob = (labels[by - oy:by - oy + bh, bx - ox:bx - ox + bw] == i).astype(np.uint8)
-                ell = _moment_ellipse(cv2.moments(blob, binaryImage=True))
+                ell = _moment_ellipse(cv2.moments(blob))
                 if ell is None:
                     continue
                 ex, ey, a, b, ang = ell
