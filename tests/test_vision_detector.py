@@ -588,13 +588,16 @@ def _yellow_marker_with_blue_speck(*, seed: int, speck_centre: tuple[float, floa
 
 def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
     """A blue speck 3.5 px outside a yellow marker's rim (a chroma fringe, FringeParams) is dropped; the same
-    speck 30 px away is still reported, and without the fringe test the rim speck is too."""
+    speck 30 px away is still reported, and without the fringe test and the overlap test the rim speck is too
+    (without the fringe test alone, the overlap test drops it: its centre lies in the marker's ellipse x 1.5)."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
     with_fringe = MarkerDetector()
+    no_fringe = dataclasses.replace(DetectorParams(), fringe=dataclasses.replace(DetectorParams().fringe, enabled=False))
+    overlap_only = MarkerDetector(params=no_fringe)
     without = MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), fringe=dataclasses.replace(DetectorParams().fringe, enabled=False)))
+        no_fringe, overlap=dataclasses.replace(DetectorParams().overlap, enabled=False)))
     for seed in range(2):
         rim = _yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 262.0))
         dets, rejected = with_fringe.detect_with_rejections(rim)
@@ -602,6 +605,8 @@ def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
         assert [d.color for d in dets] == ["yellow"] and rejected.get("fringe") == 1, (dets, rejected)
         assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.2
         assert sorted(d.color for d in without.detect(rim)) == ["blue", "yellow"]
+        dets, rejected = overlap_only.detect_with_rejections(rim)
+        assert [d.color for d in dets] == ["yellow"] and rejected.get("overlap") == 1, (dets, rejected)
         apart = with_fringe.detect(_yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 290.0)))
         assert sorted(d.color for d in apart) == ["blue", "yellow"]
 
@@ -707,3 +712,102 @@ def test_frame_surround_finds_veiled_markers_next_to_the_ones_found():
     assert found["with"] >= found["without"] + 4, found
     assert false["with"] <= false["without"], false
     assert errors and max(errors) < 0.5, errors
+
+
+def _ellipse_blob(*, centre: tuple[int, int], axes: tuple[int, int], angle_deg: float = 0.0,
+                  canvas: tuple[int, int] = (200, 320)) -> tuple[int, int, np.ndarray]:
+    """(x, y, 0/1 pixels) of a filled ellipse's bounding-box crop on a canvas, as the detector keeps a blob."""
+    import cv2
+    full = np.zeros(canvas, np.uint8)
+    cv2.ellipse(full, centre, axes, angle_deg, 0, 360, 1, thickness=-1)
+    x, y, w, h = cv2.boundingRect(full)
+    return x, y, full[y:y + h, x:x + w].copy()
+
+
+def test_overlapping_detections_keep_the_higher_scored_and_true_neighbours_both_stay():
+    """OverlapParams: a blob whose centre lies in another's moment ellipse x 1.5 is not a second marker; two
+    true markers nearly touching (round at the paper's geometry, flat and stacked on approach, half the size
+    beside the other) both stay."""
+    from vision.detector import MarkerDetection, _overlapping
+
+    def pair(blob_a, blob_b, *, scores=(0.8, 0.6), colors=("green", "yellow")):
+        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=s) for c, s in zip(colors, scores)]
+        return found, {id(found[0]): blob_a, id(found[1]): blob_b}
+
+    # a yellow ghost grown over a green marker: the ghost's centre 18 px from the marker's, inside its ellipse
+    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 16)), _ellipse_blob(centre=(168, 100), axes=(30, 24)))
+    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[1])}
+    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 16)), _ellipse_blob(centre=(168, 100), axes=(30, 24)),
+                        scores=(0.3, 0.6))
+    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[0])}          # the lower-scored one goes
+    # a second blob on one marker, of its own colour, 12 px off
+    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 20)), _ellipse_blob(centre=(162, 100), axes=(6, 6)),
+                        colors=("red", "red"))
+    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[1])}
+    # true neighbours, 1 px apart: equal discs; flat ellipses stacked (approach); a disc beside one twice its size
+    for a, b in [(dict(centre=(100, 100), axes=(20, 20)), dict(centre=(142, 100), axes=(20, 20))),
+                 (dict(centre=(150, 100), axes=(30, 3)), dict(centre=(150, 108), axes=(30, 3))),
+                 (dict(centre=(100, 100), axes=(20, 20)), dict(centre=(132, 100), axes=(10, 10)))]:
+        found, blobs = pair(_ellipse_blob(**a), _ellipse_blob(**b))
+        assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == set(), (a, b)
+    # ... while the equal-size bound, scale 2, would drop the smaller of the last pair: hence 1.5
+    found, blobs = pair(_ellipse_blob(centre=(100, 100), axes=(20, 20)), _ellipse_blob(centre=(132, 100), axes=(10, 10)))
+    assert _overlapping(found, blobs=blobs, scale=2.0, min_semi_minor_px=2.0) == {id(found[1])}
+
+
+def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
+    """The geometric claim behind OverlapParams, on the default camera: the 8 markers of the default and the
+    shipped runway layouts (5 m every 40 m, 3 m every 30 m, 8 m every 120 m) rasterised as the detector's blobs,
+    from 0.7-40 m high and 5-300 m short of the first pair, pitch -6..12 deg, yaw 0 and 15 deg, roll 0 and 20 deg:
+    of the markers wholly in the image the rule at its defaults never drops one.  (With its semi-minor floor at 0
+    it would, on grazing views: far markers there are 1 px lines.)"""
+    import dataclasses
+
+    import cv2
+
+    from sim.frames import R_body_to_level
+    from sim.scenario import load_scenario
+    from vision.camera_model import PinholeCamera
+    from vision.detector import MarkerDetection, OverlapParams, _overlapping
+    from vision.layout import MarkerLayout
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    default = load_scenario(None)
+    cam = PinholeCamera.from_params(default.camera)
+    ring = np.linspace(0.0, 2.0 * np.pi, 120, endpoint=False)
+
+    def blob(centre_m, diameter_m, *, R, p):
+        pts = np.column_stack([centre_m[0] + 0.5 * diameter_m * np.cos(ring),
+                               centre_m[1] + 0.5 * diameter_m * np.sin(ring), np.zeros_like(ring)])
+        uv, front = cam.project(pts, R_cam_to_runway=R, p_cam_runway_m=p)
+        if not front.all() or not cam.in_image(uv, margin_px=2.0).all():
+            return None
+        full = np.zeros((cam.height_px, cam.width_px), np.uint8)
+        cv2.fillPoly(full, [np.rint(uv).astype(np.int32)], 1)
+        x, y, w, h = cv2.boundingRect(full)
+        return (x, y, full[y:y + h, x:x + w].copy()) if w > 2 and h > 2 else None
+
+    params, checked, thin = OverlapParams(), 0, 0
+    for runway in (default.runway, load_scenario(root / "scenarios/short_runway.toml").runway,
+                   load_scenario(root / "scenarios/c172p.toml").runway):
+        layout = MarkerLayout.from_runway(dataclasses.replace(runway, markers=8))
+        first_x_m = min(m.p_runway_m[0] for m in layout.markers)
+        for height_m in (0.7, 1.5, 3.0, 10.0, 40.0):
+            for short_m in (5.0, 20.0, 60.0, 150.0, 300.0):
+                for pitch_deg, yaw_deg, roll_deg in ((-6.0, 0.0, 0.0), (0.0, 15.0, 0.0), (6.0, 0.0, 20.0),
+                                                     (12.0, 15.0, 20.0)):
+                    R, p = cam.pose_in_runway(
+                        R_body_to_runway=R_body_to_level(roll_rad=math.radians(roll_deg),
+                                                         pitch_rad=math.radians(pitch_deg),
+                                                         yaw_rad=math.radians(yaw_deg)),
+                        p_body_runway_m=np.array([first_x_m - short_m, 0.0, -height_m]))
+                    blobs = [b for m in layout.markers
+                             if (b := blob(m.p_runway_m, m.diameter_m, R=R, p=p)) is not None]
+                    found = [MarkerDetection(color="red", u_px=0.0, v_px=0.0, radius_px=1.0, score=1.0 - 0.1 * k)
+                             for k in range(len(blobs))]
+                    by_id = {id(d): b for d, b in zip(found, blobs)}
+                    assert not _overlapping(found, blobs=by_id, scale=params.scale,
+                                            min_semi_minor_px=params.min_semi_minor_px), (runway, height_m, short_m)
+                    checked += len(found) * (len(found) - 1) // 2
+                    thin += len(_overlapping(found, blobs=by_id, scale=params.scale, min_semi_minor_px=0.0))
+    # measured: 3756 pairs seen, 180 detections the rule would drop with no floor
+    assert checked > 1000 and thin > 0

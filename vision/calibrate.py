@@ -385,7 +385,8 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     two stages that repair large blobs after the masks -- the split of a passing blob merged with a patch of its
     hue (``SplitParams.merged_min_separation_dn``) and the search relative to the surround around the markers
     found (``FrameSurroundParams``) -- and the relabelling of green and blue blobs by their channel order
-    (``BlobParams.channel_order_pair``), which hands one colour's detections to the other.
+    (``BlobParams.channel_order_pair``), which hands one colour's detections to the other, and the overlap test
+    (``OverlapParams``), which drops one colour's detection for another's.
 
     The thresholds set the colour masks, which must work at every range; those stages only take blobs of 40 px
     (the split) or 6 px semi-major (the search) and more.  Scored with them, the calibration credits them with the
@@ -405,6 +406,7 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
         params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf),
         frame_surround=dataclasses.replace(params.frame_surround, enabled=False),
+        overlap=dataclasses.replace(params.overlap, enabled=False),
         blob=dataclasses.replace(params.blob, small_contrast_noise_k=params.blob.contrast_noise_k,
                                  channel_order_pair=())))
 

@@ -343,6 +343,36 @@ class FringeParams:
 
 
 @dataclass(frozen=True)
+class OverlapParams:
+    """Two detections of which either centre lies inside the other's moment ellipse scaled by ``scale`` cannot both
+    be markers; the lower-scored one is dropped (greedy, by score; counted as ``overlap``).  Tested after the
+    fringes, on the blobs' moment ellipses.
+
+    Why true markers stay: the runway's markers are disjoint discs on the ground, and the plane's image
+    under a pinhole camera is one to one, so their images are disjoint too.  For two ellipses of one shape (nearby
+    markers under one perspective), A = a E and B = c + b E, E the unit ellipse, B is disjoint from A exactly when
+    c lies outside (a + b) E; B's centre inside ``scale`` a E then needs b < (scale - 1) a.  With ``scale`` 1.5,
+    a pair of true markers could only be dropped where one is under half the other's size and nearly touching it.
+    What it drops: a ghost or occluder blob grown over a marker of another colour, and a second blob on one marker.
+    Blobs under ``min_semi_minor_px`` take no part: a rasterised blob 1-3 px thick has a moment ellipse that does
+    not resolve its shape, and on grazing views (0.7 m high on the rollout, or 40 m high with the markers 300 m
+    ahead) two neighbouring markers are thin collinear lines whose ellipses hold each other's centres.  Checked on
+    the default camera (``test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach``): no pair of
+    neighbours of the default and the shipped layouts, from 0.7-40 m high and 5-300 m ahead at any pitch, yaw and
+    roll of the grid, is joined (3756 pairs); with a 0 px floor 180 markers would be dropped, and in the closed
+    loop vision/occluded_motion_blur flew differently (a detection dropped).
+
+    Measured on the generator's sets of seeds 0-4 (twenty-first session): paper sets 36 -> 29 false detections in
+    1500 images, every marker still found; approach sets and the 160 marker-free images unchanged.  ``scale``
+    1.25: 36 -> 31, also no marker lost; 2.0 (the bound for equal sizes): 36 -> 26 but 2 green markers lost, and
+    approach 55 -> 52."""
+
+    enabled: bool = True
+    scale: float = 1.5              # 1-2 (dimensionless): the moment ellipse's axes are scaled by this
+    min_semi_minor_px: float = 2.0  # px, 0-: blobs thinner than this (moment semi-minor) take no part
+
+
+@dataclass(frozen=True)
 class SurroundParams:
     """A predicted marker the colour masks missed, looked for by its colour relative to its surround.
 
@@ -480,6 +510,7 @@ class DetectorParams:
     centre_bias: CentreBiasParams = field(default_factory=CentreBiasParams)
     split: SplitParams = field(default_factory=SplitParams)
     fringe: FringeParams = field(default_factory=FringeParams)
+    overlap: OverlapParams = field(default_factory=OverlapParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -1545,6 +1576,12 @@ class MarkerDetector:
             for _ in fringes:
                 count("fringe")
             found = [d for d in found if id(d) not in fringes]
+        if self.params.overlap.enabled and len(found) > 1:
+            overlapping = _overlapping(found, blobs=blobs, scale=self.params.overlap.scale,
+                                       min_semi_minor_px=self.params.overlap.min_semi_minor_px)
+            for _ in overlapping:
+                count("overlap")
+            found = [d for d in found if id(d) not in overlapping]
         missing = tuple(c for c in region.colors if not any(d.color == c for d in found))
         if self.params.frame_surround.enabled and not region.predicted and missing:
             rescued = self._frame_surround_rescue(img, colors=missing, found=found, camera=camera,
@@ -1780,6 +1817,38 @@ def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, n
                                                & oblob[Y0 - oy:Y1 - oy, X0 - ox:X1 - ox]):
                 out.add(id(d))
                 break
+    return out
+
+
+def _inside_ellipse(point: tuple[float, float], ellipse: tuple[float, float, float, float, float]) -> bool:
+    """Whether ``point`` (x, y) lies inside ``ellipse`` (cx, cy, semi-major, semi-minor, major-axis angle rad)."""
+    cx, cy, a, b, ang = ellipse
+    dx, dy = point[0] - cx, point[1] - cy
+    c, s = math.cos(ang), math.sin(ang)
+    return ((dx * c + dy * s) / a) ** 2 + ((dy * c - dx * s) / b) ** 2 <= 1.0
+
+
+def _overlapping(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]],
+                 scale: float, min_semi_minor_px: float) -> set[int]:
+    """ids of the detections in ``found`` dropped by :class:`OverlapParams`: going down by score, one whose
+    moment ellipse (scaled by ``scale``) holds the centre of one kept, or whose centre lies in a kept one's;
+    detections with a moment semi-minor axis under ``min_semi_minor_px`` take no part.  ``blobs`` maps each
+    detection's id to its blob (x, y, (h, w) pixels) in one coordinate frame."""
+    ellipses = {}
+    for d in found:
+        x, y, blob = blobs[id(d)]
+        cx, cy, a, b, ang = _moment_ellipse(cv2.moments(blob))
+        ellipses[id(d)] = (cx + x, cy + y, scale * a, scale * b, ang)
+    kept: list[tuple[float, float, float, float, float]] = []
+    out: set[int] = set()
+    for d in sorted(found, key=lambda d: -d.score):
+        e = ellipses[id(d)]
+        if e[3] < scale * min_semi_minor_px:       # a thin line: its ellipse does not resolve its shape
+            continue
+        if any(_inside_ellipse(e[:2], k) or _inside_ellipse(k[:2], e) for k in kept):
+            out.add(id(d))
+        else:
+            kept.append(e)
     return out
 
 
