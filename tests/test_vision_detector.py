@@ -768,7 +768,7 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
     from sim.frames import R_body_to_level
     from sim.scenario import load_scenario
     from vision.camera_model import PinholeCamera
-    from vision.detector import MarkerDetection, OverlapParams, _overlapping
+    from vision.detector import MarkerDetection, OverlapParams, _overlapping, _pieces_of_one_marker
     from vision.layout import MarkerLayout
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     default = load_scenario(None)
@@ -786,7 +786,7 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
         x, y, w, h = cv2.boundingRect(full)
         return (x, y, full[y:y + h, x:x + w].copy()) if w > 2 and h > 2 else None
 
-    params, checked, thin = OverlapParams(), 0, 0
+    params, checked, thin, same = OverlapParams(), 0, 0, 0
     for runway in (default.runway, load_scenario(root / "scenarios/short_runway.toml").runway,
                    load_scenario(root / "scenarios/c172p.toml").runway):
         layout = MarkerLayout.from_runway(dataclasses.replace(runway, markers=8))
@@ -800,14 +800,47 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
                                                          pitch_rad=math.radians(pitch_deg),
                                                          yaw_rad=math.radians(yaw_deg)),
                         p_body_runway_m=np.array([first_x_m - short_m, 0.0, -height_m]))
-                    blobs = [b for m in layout.markers
-                             if (b := blob(m.p_runway_m, m.diameter_m, R=R, p=p)) is not None]
-                    found = [MarkerDetection(color="red", u_px=0.0, v_px=0.0, radius_px=1.0, score=1.0 - 0.1 * k)
-                             for k in range(len(blobs))]
-                    by_id = {id(d): b for d, b in zip(found, blobs)}
+                    seen = [(m.color, b) for m in layout.markers
+                            if (b := blob(m.p_runway_m, m.diameter_m, R=R, p=p)) is not None]
+                    found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=1.0, score=1.0 - 0.1 * k)
+                             for k, (c, _) in enumerate(seen)]
+                    by_id = {id(d): b for d, (_, b) in zip(found, seen)}
                     assert not _overlapping(found, blobs=by_id, scale=params.scale,
                                             min_semi_minor_px=params.min_semi_minor_px), (runway, height_m, short_m)
+                    assert not _pieces_of_one_marker(found, blobs=by_id, scale=params.same_color_scale,
+                                                     min_semi_minor_px=params.min_semi_minor_px)
+                    same += sum(a.color == b.color for k, a in enumerate(found) for b in found[k + 1:])
                     checked += len(found) * (len(found) - 1) // 2
                     thin += len(_overlapping(found, blobs=by_id, scale=params.scale, min_semi_minor_px=0.0))
-    # measured: 3756 pairs seen, 180 detections the rule would drop with no floor
-    assert checked > 1000 and thin > 0
+    # measured: 3756 pairs seen (502 of one colour), 180 detections the rule would drop with no floor
+    assert checked > 1000 and same > 100 and thin > 0
+
+
+def test_pieces_of_one_marker_are_one_detection():
+    """OverlapParams.same_color_scale: a marker cut in two by an occluder's band is one detection, its larger
+    piece; two markers of one colour as far apart as the layout puts them both stay, and so do two colours."""
+    from vision.detector import MarkerDetection, _pieces_of_one_marker
+
+    def detections(*blobs, colors):
+        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=0.5) for c in colors]
+        return found, {id(d): b for d, b in zip(found, blobs)}
+
+    import cv2
+    disc = np.zeros((200, 320), np.uint8)
+    cv2.circle(disc, (160, 100), 20, 1, thickness=-1)
+    disc[:, 163:171] = 0                              # an occluder's band 8 px wide, right of the centre
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(disc)
+    parts = [(int(stats[i, 0]), int(stats[i, 1]),
+              (labels[stats[i, 1]:stats[i, 1] + stats[i, 3], stats[i, 0]:stats[i, 0] + stats[i, 2]] == i)
+              .astype(np.uint8)) for i in range(1, n)]
+    assert len(parts) == 2
+    found, blobs = detections(*parts, colors=("blue", "blue"))
+    smaller = min(found, key=lambda d: int(blobs[id(d)][2].sum()))
+    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == {id(smaller)}
+    found, blobs = detections(*parts, colors=("blue", "green"))
+    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == set()
+    # two blue markers of 20 px, 8 radii apart (the layout's closest on the grid of views is 7.1)
+    far = [_ellipse_blob(centre=(60, 100), axes=(20, 20), canvas=(200, 400)),
+           _ellipse_blob(centre=(220, 100), axes=(20, 20), canvas=(200, 400))]
+    found, blobs = detections(*far, colors=("blue", "blue"))
+    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == set()

@@ -346,7 +346,8 @@ class FringeParams:
 class OverlapParams:
     """Two detections of which either centre lies inside the other's moment ellipse scaled by ``scale`` cannot both
     be markers; the lower-scored one is dropped (greedy, by score; counted as ``overlap``).  Tested after the
-    fringes, on the blobs' moment ellipses.
+    fringes, on the blobs' moment ellipses; then, of two detections of one colour, the smaller is dropped where its
+    centre lies in the larger's moment ellipse scaled by ``same_color_scale`` (below).
 
     Why true markers stay: the runway's markers are disjoint discs on the ground, and the plane's image
     under a pinhole camera is one to one, so their images are disjoint too.  For two ellipses of one shape (nearby
@@ -362,14 +363,26 @@ class OverlapParams:
     roll of the grid, is joined (3756 pairs); with a 0 px floor 180 markers would be dropped, and in the closed
     loop vision/occluded_motion_blur flew differently (a detection dropped).
 
+    Pieces of one marker: the layout repeats its colours every two pairs (yellow, blue, green, red), so two markers
+    of one colour lie at least twice the pair spacing apart on the ground.  Over a grid of views of the default and
+    shipped layouts (0.7-40 m high, from 20 m past to 300 m short of the first pair, pitch -6..12 deg, yaw 0-30 deg,
+    roll -20..20 deg) the closest two of one colour, both resolved and wholly in the image, lie 7.1 of the larger's
+    moment-ellipse radii apart; the test above checks a part of that grid.  So a smaller detection of one
+    colour whose centre lies within ``same_color_scale`` = 3 of them is a piece of the larger's marker, cut off by
+    an occluder's edge or a ghost, and is dropped (counted as ``piece``).
+
     Measured on the generator's sets of seeds 0-4 (twenty-first session): paper sets 36 -> 29 false detections in
-    1500 images, every marker still found; approach sets and the 160 marker-free images unchanged.  ``scale``
+    1500 images with the overlap test alone, -> 24 with the pieces too, every marker still found; approach sets
+    55 -> 55 -> 54, no marker lost; the 160 marker-free images and the 72 renderer frames unchanged.  ``scale``
     1.25: 36 -> 31, also no marker lost; 2.0 (the bound for equal sizes): 36 -> 26 but 2 green markers lost, and
-    approach 55 -> 52."""
+    approach 55 -> 52.  ``same_color_scale`` 5: 24 -> 22, but a marker lost on a paper set and one on an approach
+    set."""
 
     enabled: bool = True
     scale: float = 1.5              # 1-2 (dimensionless): the moment ellipse's axes are scaled by this
     min_semi_minor_px: float = 2.0  # px, 0-: blobs thinner than this (moment semi-minor) take no part
+    same_color_scale: float = 3.0   # 1- (dimensionless): a smaller detection of one colour inside a larger one's
+                                    # moment ellipse scaled by this is a piece of that marker (inf: every one)
 
 
 @dataclass(frozen=True)
@@ -1582,6 +1595,11 @@ class MarkerDetector:
             for _ in overlapping:
                 count("overlap")
             found = [d for d in found if id(d) not in overlapping]
+            pieces = _pieces_of_one_marker(found, blobs=blobs, scale=self.params.overlap.same_color_scale,
+                                           min_semi_minor_px=self.params.overlap.min_semi_minor_px)
+            for _ in pieces:
+                count("piece")
+            found = [d for d in found if id(d) not in pieces]
         missing = tuple(c for c in region.colors if not any(d.color == c for d in found))
         if self.params.frame_surround.enabled and not region.predicted and missing:
             rescued = self._frame_surround_rescue(img, colors=missing, found=found, camera=camera,
@@ -1849,6 +1867,29 @@ def _overlapping(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, in
             out.add(id(d))
         else:
             kept.append(e)
+    return out
+
+
+def _pieces_of_one_marker(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]],
+                          scale: float, min_semi_minor_px: float) -> set[int]:
+    """ids of the detections in ``found`` that are pieces of a larger detection of their colour
+    (:attr:`OverlapParams.same_color_scale`): going down by blob size, one whose centre lies inside the moment
+    ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece; detections with a moment
+    semi-minor axis under ``min_semi_minor_px`` take no part.  ``blobs`` as for :func:`_overlapping`."""
+    sized = []
+    for d in found:
+        x, y, blob = blobs[id(d)]
+        cx, cy, a, b, ang = _moment_ellipse(cv2.moments(blob))
+        if b >= min_semi_minor_px:                  # a thin line: its ellipse does not resolve its shape
+            sized.append((cv2.countNonZero(blob), d, (cx + x, cy + y, scale * a, scale * b, ang)))
+    sized.sort(key=lambda t: -t[0])
+    out: set[int] = set()
+    for i, (_, d, e) in enumerate(sized):
+        if id(d) in out:
+            continue
+        for _, o, f in sized[i + 1:]:
+            if o.color == d.color and id(o) not in out and _inside_ellipse(f[:2], e):
+                out.add(id(o))
     return out
 
 
