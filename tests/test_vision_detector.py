@@ -730,29 +730,27 @@ def test_overlapping_detections_keep_the_higher_scored_and_true_neighbours_both_
     beside the other) both stay."""
     from vision.detector import MarkerDetection, _overlapping
 
-    def pair(blob_a, blob_b, *, scores=(0.8, 0.6), colors=("green", "yellow")):
+    def dropped(a, b, *, scores=(0.8, 0.6), colors=("green", "yellow"), scale=1.5):
+        """Which of two detections (0, 1) with blobs from _ellipse_blob(**a), (**b) the rule drops."""
         found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=s) for c, s in zip(colors, scores)]
-        return found, {id(found[0]): blob_a, id(found[1]): blob_b}
+        blobs = {id(found[0]): _ellipse_blob(**a), id(found[1]): _ellipse_blob(**b)}
+        out = _overlapping(found, blobs=blobs, scale=scale, min_semi_minor_px=2.0)
+        return {k for k, d in enumerate(found) if id(d) in out}
 
+    marker, ghost = dict(centre=(150, 100), axes=(20, 16)), dict(centre=(168, 100), axes=(30, 24))
     # a yellow ghost grown over a green marker: the ghost's centre 18 px from the marker's, inside its ellipse
-    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 16)), _ellipse_blob(centre=(168, 100), axes=(30, 24)))
-    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[1])}
-    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 16)), _ellipse_blob(centre=(168, 100), axes=(30, 24)),
-                        scores=(0.3, 0.6))
-    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[0])}          # the lower-scored one goes
+    assert dropped(marker, ghost) == {1}
+    assert dropped(marker, ghost, scores=(0.3, 0.6)) == {0}                   # the lower-scored one goes
     # a second blob on one marker, of its own colour, 12 px off
-    found, blobs = pair(_ellipse_blob(centre=(150, 100), axes=(20, 20)), _ellipse_blob(centre=(162, 100), axes=(6, 6)),
-                        colors=("red", "red"))
-    assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == {id(found[1])}
+    assert dropped(dict(centre=(150, 100), axes=(20, 20)), dict(centre=(162, 100), axes=(6, 6)),
+                   colors=("red", "red")) == {1}
     # true neighbours, 1 px apart: equal discs; flat ellipses stacked (approach); a disc beside one twice its size
-    for a, b in [(dict(centre=(100, 100), axes=(20, 20)), dict(centre=(142, 100), axes=(20, 20))),
-                 (dict(centre=(150, 100), axes=(30, 3)), dict(centre=(150, 108), axes=(30, 3))),
-                 (dict(centre=(100, 100), axes=(20, 20)), dict(centre=(132, 100), axes=(10, 10)))]:
-        found, blobs = pair(_ellipse_blob(**a), _ellipse_blob(**b))
-        assert _overlapping(found, blobs=blobs, scale=1.5, min_semi_minor_px=2.0) == set(), (a, b)
+    big, half = dict(centre=(100, 100), axes=(20, 20)), dict(centre=(132, 100), axes=(10, 10))
+    for a, b in [(big, dict(centre=(142, 100), axes=(20, 20))),
+                 (dict(centre=(150, 100), axes=(30, 3)), dict(centre=(150, 108), axes=(30, 3))), (big, half)]:
+        assert dropped(a, b) == set(), (a, b)
     # ... while the equal-size bound, scale 2, would drop the smaller of the last pair: hence 1.5
-    found, blobs = pair(_ellipse_blob(centre=(100, 100), axes=(20, 20)), _ellipse_blob(centre=(132, 100), axes=(10, 10)))
-    assert _overlapping(found, blobs=blobs, scale=2.0, min_semi_minor_px=2.0) == {id(found[1])}
+    assert dropped(big, half, scale=2.0) == {1}
 
 
 def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():

@@ -604,7 +604,7 @@ def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
 
     The central moments are formed here from the raw ones as cv::Moments' constructor forms them.  Why: on a 0/1
     image the raw moments are the same integer sums with or without ``binaryImage``, but without it OpenCV takes
-    its IPP path (a 100 x 100 blob 6 us against 27 us, a 640 x 350 sky or grass blob about 4x faster, measured),
+    its IPP path (measured: a 100 x 100 blob 6 against 27 us, a 640 x 347 grass-sized one 82 against 717 us),
     whose own central moments differ in their last bits; formed from the raw ones they equal the binary path's
     bit for bit (checked on 20000 random blobs), so detections do not move."""
     area = m["m00"]
