@@ -593,11 +593,12 @@ def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
+    defaults = DetectorParams()
     with_fringe = MarkerDetector()
-    no_fringe = dataclasses.replace(DetectorParams(), fringe=dataclasses.replace(DetectorParams().fringe, enabled=False))
+    no_fringe = dataclasses.replace(defaults, fringe=dataclasses.replace(defaults.fringe, enabled=False))
     overlap_only = MarkerDetector(params=no_fringe)
     without = MarkerDetector(params=dataclasses.replace(
-        no_fringe, overlap=dataclasses.replace(DetectorParams().overlap, enabled=False)))
+        no_fringe, overlap=dataclasses.replace(defaults.overlap, enabled=False)))
     for seed in range(2):
         rim = _yellow_marker_with_blue_speck(seed=seed, speck_centre=(320.0, 262.0))
         dets, rejected = with_fringe.detect_with_rejections(rim)
