@@ -729,13 +729,13 @@ def test_overlapping_detections_keep_the_higher_scored_and_true_neighbours_both_
     """OverlapParams: a blob whose centre lies in another's moment ellipse x 1.5 is not a second marker; two
     true markers nearly touching (round at the paper's geometry, flat and stacked on approach, half the size
     beside the other) both stay."""
-    from vision.detector import MarkerDetection, _overlapping
+    from vision.detector import MarkerDetection, _blob_ellipses, _overlapping
 
     def dropped(a, b, *, scores=(0.8, 0.6), colors=("green", "yellow"), scale=1.5):
         """Which of two detections (0, 1) with blobs from _ellipse_blob(**a), (**b) the rule drops."""
         found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=s) for c, s in zip(colors, scores)]
         blobs = {id(found[0]): _ellipse_blob(**a), id(found[1]): _ellipse_blob(**b)}
-        out = _overlapping(found, blobs=blobs, scale=scale, min_semi_minor_px=2.0)
+        out = _overlapping(found, ellipses=_blob_ellipses(found, blobs=blobs), scale=scale, min_semi_minor_px=2.0)
         return {k for k, d in enumerate(found) if id(d) in out}
 
     marker, ghost = dict(centre=(150, 100), axes=(20, 16)), dict(centre=(168, 100), axes=(30, 24))
@@ -767,7 +767,7 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
     from sim.frames import R_body_to_level
     from sim.scenario import load_scenario
     from vision.camera_model import PinholeCamera
-    from vision.detector import MarkerDetection, OverlapParams, _overlapping, _pieces_of_one_marker
+    from vision.detector import MarkerDetection, OverlapParams, _blob_ellipses, _overlapping, _pieces_of_one_marker
     from vision.layout import MarkerLayout
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     default = load_scenario(None)
@@ -804,13 +804,14 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
                     found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=1.0, score=1.0 - 0.1 * k)
                              for k, (c, _) in enumerate(seen)]
                     by_id = {id(d): b for d, (_, b) in zip(found, seen)}
-                    assert not _overlapping(found, blobs=by_id, scale=params.scale,
+                    ellipses = _blob_ellipses(found, blobs=by_id)
+                    assert not _overlapping(found, ellipses=ellipses, scale=params.scale,
                                             min_semi_minor_px=params.min_semi_minor_px), (runway, height_m, short_m)
-                    assert not _pieces_of_one_marker(found, blobs=by_id, scale=params.same_color_scale,
+                    assert not _pieces_of_one_marker(found, ellipses=ellipses, scale=params.same_color_scale,
                                                      min_semi_minor_px=params.min_semi_minor_px)
                     same += sum(a.color == b.color for k, a in enumerate(found) for b in found[k + 1:])
                     checked += len(found) * (len(found) - 1) // 2
-                    thin += len(_overlapping(found, blobs=by_id, scale=params.scale, min_semi_minor_px=0.0))
+                    thin += len(_overlapping(found, ellipses=ellipses, scale=params.scale, min_semi_minor_px=0.0))
     # measured: 3756 pairs seen (502 of one colour), 180 detections the rule would drop with no floor
     assert checked > 1000 and same > 100 and thin > 0
 
@@ -818,13 +819,17 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
 def test_pieces_of_one_marker_are_one_detection():
     """OverlapParams.same_color_scale: a marker cut in two by an occluder's band is one detection, its larger
     piece; two markers of one colour as far apart as the layout puts them both stay, and so do two colours."""
-    from vision.detector import MarkerDetection, _pieces_of_one_marker
-
-    def detections(*blobs, colors):
-        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=0.5) for c in colors]
-        return found, {id(d): b for d, b in zip(found, blobs)}
-
     import cv2
+
+    from vision.detector import MarkerDetection, _blob_ellipses, _pieces_of_one_marker
+
+    def pieces(blobs, *, colors):
+        """Which of the detections (by index) with these blobs and colours the rule drops."""
+        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=0.5) for c in colors]
+        ellipses = _blob_ellipses(found, blobs={id(d): b for d, b in zip(found, blobs)})
+        out = _pieces_of_one_marker(found, ellipses=ellipses, scale=3.0, min_semi_minor_px=2.0)
+        return {k for k, d in enumerate(found) if id(d) in out}
+
     disc = np.zeros((200, 320), np.uint8)
     cv2.circle(disc, (160, 100), 20, 1, thickness=-1)
     disc[:, 163:171] = 0                              # an occluder's band 8 px wide, right of the centre
@@ -833,13 +838,10 @@ def test_pieces_of_one_marker_are_one_detection():
               (labels[stats[i, 1]:stats[i, 1] + stats[i, 3], stats[i, 0]:stats[i, 0] + stats[i, 2]] == i)
               .astype(np.uint8)) for i in range(1, n)]
     assert len(parts) == 2
-    found, blobs = detections(*parts, colors=("blue", "blue"))
-    smaller = min(found, key=lambda d: int(blobs[id(d)][2].sum()))
-    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == {id(smaller)}
-    found, blobs = detections(*parts, colors=("blue", "green"))
-    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == set()
+    smaller = min(range(2), key=lambda k: int(parts[k][2].sum()))
+    assert pieces(parts, colors=("blue", "blue")) == {smaller}
+    assert pieces(parts, colors=("blue", "green")) == set()
     # two blue markers of 20 px, 8 radii apart (the layout's closest on the grid of views is 7.1)
     far = [_ellipse_blob(centre=(60, 100), axes=(20, 20), canvas=(200, 400)),
            _ellipse_blob(centre=(220, 100), axes=(20, 20), canvas=(200, 400))]
-    found, blobs = detections(*far, colors=("blue", "blue"))
-    assert _pieces_of_one_marker(found, blobs=blobs, scale=3.0, min_semi_minor_px=2.0) == set()
+    assert pieces(far, colors=("blue", "blue")) == set()

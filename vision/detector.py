@@ -1589,14 +1589,15 @@ class MarkerDetector:
             for _ in fringes:
                 count("fringe")
             found = [d for d in found if id(d) not in fringes]
-        if self.params.overlap.enabled and len(found) > 1:
-            overlapping = _overlapping(found, blobs=blobs, scale=self.params.overlap.scale,
-                                       min_semi_minor_px=self.params.overlap.min_semi_minor_px)
+        op = self.params.overlap
+        if op.enabled and len(found) > 1:
+            ellipses = _blob_ellipses(found, blobs=blobs)
+            overlapping = _overlapping(found, ellipses=ellipses, scale=op.scale, min_semi_minor_px=op.min_semi_minor_px)
             for _ in overlapping:
                 count("overlap")
             found = [d for d in found if id(d) not in overlapping]
-            pieces = _pieces_of_one_marker(found, blobs=blobs, scale=self.params.overlap.same_color_scale,
-                                           min_semi_minor_px=self.params.overlap.min_semi_minor_px)
+            pieces = _pieces_of_one_marker(found, ellipses=ellipses, scale=op.same_color_scale,
+                                           min_semi_minor_px=op.min_semi_minor_px)
             for _ in pieces:
                 count("piece")
             found = [d for d in found if id(d) not in pieces]
@@ -1815,7 +1816,7 @@ def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, n
     """ids of the detections in ``found`` that are colour fringes of another (:class:`FringeParams`); ``blobs``
     maps each detection's id to its blob (x, y, (h, w) pixels) in one coordinate frame."""
     g = params.gap_px
-    kernel = np.ones((2 * g + 1, 2 * g + 1), np.uint8)
+    kernel = _square_kernel(2 * g + 1)
     out: set[int] = set()
     for d in found:
         if d.radius_px > params.max_semi_major_px:
@@ -1838,57 +1839,62 @@ def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, n
     return out
 
 
-def _inside_ellipse(point: tuple[float, float], ellipse: tuple[float, float, float, float, float]) -> bool:
-    """Whether ``point`` (x, y) lies inside ``ellipse`` (cx, cy, semi-major, semi-minor, major-axis angle rad)."""
-    cx, cy, a, b, ang = ellipse
+def _inside_ellipse(point: tuple[float, float], ellipse: tuple[float, ...], *, scale: float = 1.0) -> bool:
+    """Whether ``point`` (x, y) lies inside ``ellipse`` ((cx, cy, semi-major, semi-minor, major-axis angle rad,
+    ...), as :func:`_blob_ellipses` gives it) with both axes scaled by ``scale``."""
+    cx, cy, a, b, ang = ellipse[:5]
     dx, dy = point[0] - cx, point[1] - cy
     c, s = math.cos(ang), math.sin(ang)
-    return ((dx * c + dy * s) / a) ** 2 + ((dy * c - dx * s) / b) ** 2 <= 1.0
+    return ((dx * c + dy * s) / (scale * a)) ** 2 + ((dy * c - dx * s) / (scale * b)) ** 2 <= 1.0
 
 
-def _overlapping(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]],
-                 scale: float, min_semi_minor_px: float) -> set[int]:
-    """ids of the detections in ``found`` dropped by :class:`OverlapParams`: going down by score, one whose
-    moment ellipse (scaled by ``scale``) holds the centre of one kept, or whose centre lies in a kept one's;
-    detections with a moment semi-minor axis under ``min_semi_minor_px`` take no part.  ``blobs`` maps each
-    detection's id to its blob (x, y, (h, w) pixels) in one coordinate frame."""
-    ellipses = {}
+def _blob_ellipses(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]]
+                   ) -> dict[int, tuple[float, float, float, float, float, int]]:
+    """Per detection id: its blob's moment ellipse (cx, cy, semi-major, semi-minor, angle rad; in the blobs'
+    coordinate frame) and its pixel count; ``blobs`` maps each detection's id to its blob (x, y, (h, w) pixels)."""
+    out = {}
     for d in found:
         x, y, blob = blobs[id(d)]
-        cx, cy, a, b, ang = _moment_ellipse(cv2.moments(blob))
-        ellipses[id(d)] = (cx + x, cy + y, scale * a, scale * b, ang)
-    kept: list[tuple[float, float, float, float, float]] = []
+        mo = cv2.moments(blob)                      # 0/1 pixels: the binary moments (_moment_ellipse)
+        cx, cy, a, b, ang = _moment_ellipse(mo)
+        out[id(d)] = (cx + x, cy + y, a, b, ang, int(mo["m00"]))
+    return out
+
+
+def _overlapping(found: list[MarkerDetection], *, ellipses: dict[int, tuple], scale: float,
+                 min_semi_minor_px: float) -> set[int]:
+    """ids of the detections in ``found`` dropped by :class:`OverlapParams`: going down by score, one whose
+    moment ellipse (scaled by ``scale``) holds the centre of one kept, or whose centre lies in a kept one's;
+    detections with a moment semi-minor axis under ``min_semi_minor_px`` take no part (a thin line: its ellipse
+    does not resolve its shape).  ``ellipses``: :func:`_blob_ellipses` of ``found``."""
+    kept: list[tuple] = []
     out: set[int] = set()
     for d in sorted(found, key=lambda d: -d.score):
         e = ellipses[id(d)]
-        if e[3] < scale * min_semi_minor_px:       # a thin line: its ellipse does not resolve its shape
+        if e[3] < min_semi_minor_px:
             continue
-        if any(_inside_ellipse(e[:2], k) or _inside_ellipse(k[:2], e) for k in kept):
+        if any(_inside_ellipse(e, k, scale=scale) or _inside_ellipse(k, e, scale=scale) for k in kept):
             out.add(id(d))
         else:
             kept.append(e)
     return out
 
 
-def _pieces_of_one_marker(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, np.ndarray]],
-                          scale: float, min_semi_minor_px: float) -> set[int]:
+def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, tuple], scale: float,
+                          min_semi_minor_px: float) -> set[int]:
     """ids of the detections in ``found`` that are pieces of a larger detection of their colour
     (:attr:`OverlapParams.same_color_scale`): going down by blob size, one whose centre lies inside the moment
     ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece; detections with a moment
-    semi-minor axis under ``min_semi_minor_px`` take no part.  ``blobs`` as for :func:`_overlapping`."""
-    sized = []
-    for d in found:
-        x, y, blob = blobs[id(d)]
-        cx, cy, a, b, ang = _moment_ellipse(cv2.moments(blob))
-        if b >= min_semi_minor_px:                  # a thin line: its ellipse does not resolve its shape
-            sized.append((cv2.countNonZero(blob), d, (cx + x, cy + y, scale * a, scale * b, ang)))
-    sized.sort(key=lambda t: -t[0])
+    semi-minor axis under ``min_semi_minor_px`` take no part.  ``ellipses``: :func:`_blob_ellipses` of ``found``."""
+    resolved = sorted((d for d in found if ellipses[id(d)][3] >= min_semi_minor_px),
+                      key=lambda d: -ellipses[id(d)][5])
     out: set[int] = set()
-    for i, (_, d, e) in enumerate(sized):
+    for i, d in enumerate(resolved):
         if id(d) in out:
             continue
-        for _, o, f in sized[i + 1:]:
-            if o.color == d.color and id(o) not in out and _inside_ellipse(f[:2], e):
+        for o in resolved[i + 1:]:
+            if o.color == d.color and id(o) not in out and _inside_ellipse(ellipses[id(o)], ellipses[id(d)],
+                                                                             scale=scale):
                 out.add(id(o))
     return out
 
