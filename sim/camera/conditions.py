@@ -92,16 +92,25 @@ def _pixel_shift(dx: float, dy: float) -> np.ndarray:
 
 
 def skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    """[w]x of a vector (3,) or a stack of them (..., 3): (..., 3, 3)."""
+    w = np.asarray(w, dtype=np.float64)
+    out = np.zeros(w.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
 
 
 def rotation_from_vector(w: np.ndarray) -> np.ndarray:
-    """exp([w]x), Rodrigues' formula."""
-    th = float(np.linalg.norm(w))
-    if th < 1e-12:
-        return np.eye(3) + skew(w)
-    k = skew(np.asarray(w) / th)
-    return np.eye(3) + math.sin(th) * k + (1.0 - math.cos(th)) * (k @ k)
+    """exp([w]x), Rodrigues' formula, of a rotation vector (3,) or a stack of them (..., 3): (..., 3, 3).
+
+        R = I + sin(th) [k]x + (1 - cos(th)) [k]x^2,   th = |w|, k = w / th
+
+    (below th = 1e-12 the first order, I + [w]x)."""
+    w = np.asarray(w, dtype=np.float64)
+    th = np.linalg.norm(w, axis=-1)[..., None, None]
+    small = th < 1e-12
+    k = skew(w / np.where(small, 1.0, th)[..., 0])
+    return np.where(small, np.eye(3) + skew(w), np.eye(3) + np.sin(th) * k + (1.0 - np.cos(th)) * (k @ k))
 
 
 def srgb_encode_codes(lin: np.ndarray) -> np.ndarray:
@@ -600,9 +609,10 @@ class ImagingPipeline:
         return self._buffers[key]
 
     def _coarse_rays(self, *, step_px: int, R_cam_to_runway: np.ndarray) -> np.ndarray:
-        """Unit ray directions (runway frame) at the pixel centres of :meth:`_coarse_pixels`."""
+        """Unit ray directions (runway frame) at the pixel centres of :meth:`_coarse_pixels` (normalised by the
+        kept :meth:`_coarse_ray_norms`: a rotation keeps each ray's length)."""
         d = self._coarse_pixels(step_px=step_px) @ (R_cam_to_runway @ self._K_inv).T
-        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        d /= self._coarse_ray_norms(step_px=step_px, pad_cells=0)[..., None]
         return d
 
     def glare_overlay(self, *, R_cam_to_runway: np.ndarray) -> np.ndarray:
@@ -656,10 +666,16 @@ class ImagingPipeline:
         acc = np.zeros((vc.size, uc.size, 3), dtype=np.float32)
         strength = self.imaging.flare_strength * vis
 
+        step, half = float(OVERLAY_GRID_PX), OVERLAY_GRID_PX / 2.0
+
+        def first_cell(x: float, n: int) -> int:
+            """The first of the n cells whose centre (step i + half) is at or past x (n if none)."""
+            return min(max(math.ceil((x - half) / step), 0), n)
+
         def window(p: np.ndarray, reach_px: float) -> tuple[slice, slice] | None:
             """The coarse cells within reach_px of p (a disc's bounding box), None if none."""
-            i0, i1 = np.searchsorted(uc, [p[0] - reach_px, p[0] + reach_px])
-            j0, j1 = np.searchsorted(vc, [p[1] - reach_px, p[1] + reach_px])
+            i0, i1 = (first_cell(float(p[0]) + e, uc.size) for e in (-reach_px, reach_px))
+            j0, j1 = (first_cell(float(p[1]) + e, vc.size) for e in (-reach_px, reach_px))
             return (slice(j0, j1), slice(i0, i1)) if i1 > i0 and j1 > j0 else None
 
         def add(win: tuple[slice, slice], profile: np.ndarray, rgb) -> None:
@@ -685,22 +701,29 @@ class ImagingPipeline:
             add(win, np.float32(strength * g.weight) * prof.astype(np.float32), g.rgb)
         return acc
 
-    def _camera_pose_at(self, *, state, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Camera pose ``dt_s`` after the state's time, extrapolated at constant body rates and velocity."""
-        R_body = np.asarray(state.R_body_to_runway) @ rotation_from_vector(np.asarray(state.omega_body_radps) * dt_s)
-        p_body = np.asarray(state.p_runway_m) + np.asarray(state.v_runway_mps) * dt_s
+    def _camera_poses_at(self, *, state, dts_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Camera poses ``dts_s`` (n,) after the state's time, extrapolated at constant body rates and velocity:
+        (n, 3, 3) R_cam_to_runway and (n, 3) p_cam_runway_m, all in one pass (a plan needs a dozen)."""
+        dts_s = np.asarray(dts_s, dtype=np.float64)
+        R_body = np.asarray(state.R_body_to_runway) @ rotation_from_vector(
+            dts_s[:, None] * np.asarray(state.omega_body_radps))
+        p_body = np.asarray(state.p_runway_m) + dts_s[:, None] * np.asarray(state.v_runway_mps)
         return self.camera.pose_in_runway(R_body_to_runway=R_body, p_body_runway_m=p_body)
 
-    def _warp_homographies(self, *, state, dt_s: float, mid: tuple[np.ndarray, np.ndarray] | None = None
+    def _warp_homographies(self, *, state, dts_s: np.ndarray, mid: tuple[np.ndarray, np.ndarray] | None = None
                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """H_ground, H_sky (continuous pixel coordinates) and the ray matrix R_k K^-1 of
-        :meth:`warp_to_mid_exposure`'s equations, for the camera ``dt_s`` off mid-exposure; ``mid``: the
-        mid-exposure camera's pose (R_0, p_0), where the caller has it."""
-        R0, p0 = self._camera_pose_at(state=state, dt_s=0.0) if mid is None else mid
-        Rk, pk = self._camera_pose_at(state=state, dt_s=dt_s)
+        :meth:`warp_to_mid_exposure`'s equations, each (n, 3, 3), for the cameras ``dts_s`` (n,) off
+        mid-exposure; ``mid``: the mid-exposure camera's pose (R_0, p_0), where the caller has it."""
+        if mid is None:
+            R0, p0 = (m[0] for m in self._camera_poses_at(state=state, dts_s=np.zeros(1)))
+        else:
+            R0, p0 = mid
+        Rk, pk = self._camera_poses_at(state=state, dts_s=dts_s)
         ray = Rk @ self._K_inv
-        plane = np.outer(pk - p0, (0.0, 0.0, 1.0))
-        plane[np.diag_indices(3)] -= pk[2]
+        plane = np.zeros_like(Rk)
+        plane[:, :, 2] = pk - p0                      # (p_k - p_0) e_z^T
+        plane[:, np.arange(3), np.arange(3)] -= pk[:, 2:3]
         project = self.camera.K @ R0.T
         return project @ plane @ ray, project @ ray, ray
 
@@ -717,18 +740,27 @@ class ImagingPipeline:
             ground (d_z > 0):  x_0 ~ K R_0^T [(p_k - p_0) e_z^T - p_k,z I] R_k K^-1 x
             sky:               x_0 ~ K R_0^T R_k K^-1 x
 
-        (the ground point p_k + t d, t = -p_k,z / d_z, seen from camera 0, scaled by d_z > 0).  One product
-        of the grid with the stacked [H_ground; H_sky; d_z row] gives both images of x and the ray's height
-        component; |d| = |K^-1 x| is kept per grid.
+        (the ground point p_k + t d, t = -p_k,z / d_z, seen from camera 0, scaled by d_z > 0).
         """
-        H_ground, H_sky, ray = self._warp_homographies(state=state, dt_s=dt_s)
+        (u, v), = self._grid_warps(state=state, dts_s=np.array([dt_s]), pad_cells=pad_cells)
+        return u, v
+
+    def _grid_warps(self, *, state, dts_s: np.ndarray, pad_cells: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`warp_to_mid_exposure` for each of ``dts_s``: one product of the grid with the stacked
+        [H_ground; H_sky; d_z row] of every camera gives both images of x and the ray's height component;
+        |d| = |K^-1 x| is kept per grid."""
+        H_ground, H_sky, ray = self._warp_homographies(state=state, dts_s=dts_s)
         columns = self._coarse_pixel_columns(step_px=MOTION_GRID_PX, pad_cells=pad_cells)
-        y = np.vstack([H_ground, H_sky, ray[2:3]]) @ columns               # (7, hc wc): x_ground, x_sky, d_z
+        stacked = np.concatenate([H_ground, H_sky, ray[:, 2:3]], axis=1)       # (n, 7, 3)
+        ys = (stacked.reshape(-1, 3) @ columns).reshape(len(stacked), 7, -1)   # x_ground, x_sky, d_z
         norms = self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)     # (hc, wc)
-        ground = y[6] > 1e-6 * norms.reshape(-1)
-        z = np.maximum(np.where(ground, y[2], y[5]), 1e-9)
-        return ((np.where(ground, y[0], y[3]) / z - 0.5).reshape(norms.shape),
-                (np.where(ground, y[1], y[4]) / z - 0.5).reshape(norms.shape))
+        out = []
+        for y in ys:
+            ground = y[6] > 1e-6 * norms.reshape(-1)
+            z = np.maximum(np.where(ground, y[2], y[5]), 1e-9)
+            out.append(((np.where(ground, y[0], y[3]) / z - 0.5).reshape(norms.shape),
+                        (np.where(ground, y[1], y[4]) / z - 0.5).reshape(norms.shape)))
+        return out
 
     def blur_row_bound_px(self, *, state) -> np.ndarray:
         """(H,) bound on the exposure's sweep |D| = |B - A| per image row (pixels), where A and B are where a pixel
@@ -739,8 +771,8 @@ class ImagingPipeline:
         homographies (:meth:`_blur_plan`).
         """
         half = self.imaging.motion_blur_exposure_s / 2.0
-        ax, ay = self.warp_to_mid_exposure(state=state, dt_s=-half, pad_cells=MOTION_GRID_PAD_CELLS)
-        bx, by = self.warp_to_mid_exposure(state=state, dt_s=half, pad_cells=MOTION_GRID_PAD_CELLS)
+        (ax, ay), (bx, by) = self._grid_warps(state=state, dts_s=np.array([-half, half]),
+                                              pad_cells=MOTION_GRID_PAD_CELLS)
         s = MOTION_GRID_PX
         gy = self._coarse_centres(step_px=s, pad_cells=MOTION_GRID_PAD_CELLS)[1] - 0.5   # pixel-index units, padded
         h = self.camera.height_px
@@ -860,22 +892,23 @@ class ImagingPipeline:
         for start, stop in bands:
             levels[start - a:stop - a] += 1.0
         s0 = 0.5 * np.exp2(-levels) - 0.5                  # per row of the band
-        mid = self._camera_pose_at(state=state, dt_s=0.0)
+        R0, p0 = (m[0] for m in self._camera_poses_at(state=state, dts_s=np.zeros(1)))
         # band pixel index (x, j) -> image pixel index (x, a + j) -> continuous -> the read image's index
         into = _pixel_shift(0.5, 0.5 + a)
-
-        def homographies(dt_s: float, *, reads_band: bool) -> tuple[np.ndarray, np.ndarray]:
-            back = _pixel_shift(-0.5, -0.5 - (a if reads_band else 0.0))
-            H_ground, H_sky, _ = self._warp_homographies(state=state, dt_s=dt_s, mid=mid)
-            return back @ H_ground @ into, back @ H_sky @ into
-
         edges = np.flatnonzero(np.diff(s0)) + 1
-        first = tuple((r0, r1, homographies(float(s0[r0]) * exposure_s, reads_band=False),
-                       homographies((float(s0[r0]) + 0.5) * exposure_s, reads_band=False))
-                      for r0, r1 in zip([0, *edges.tolist()], [*edges.tolist(), b - a]))
-        finer = tuple((start - a, stop - a, homographies(exposure_s * 0.5 ** level, reads_band=True))
-                      for level, (start, stop) in enumerate(bands[1:], start=2))
-        split, sky_mask = self._horizon_rows(a=a, b=b, R0=mid[0])
+        runs = list(zip([0, *edges.tolist()], [*edges.tolist(), b - a]))
+        # every resampling's camera, one batch: each first-level run at s0 T and (s0 + 1/2) T, then each finer
+        # level l at T / 2**l
+        dts_s = [dt for r0, _ in runs for dt in (float(s0[r0]) * exposure_s, (float(s0[r0]) + 0.5) * exposure_s)]
+        dts_s += [exposure_s * 0.5 ** level for level in range(2, len(bands) + 1)]
+        H_ground, H_sky, _ = self._warp_homographies(state=state, dts_s=np.array(dts_s), mid=(R0, p0))
+        n = 2 * len(runs)           # the first level reads the frame, the finer ones the band's own rows
+        ground = np.concatenate([_pixel_shift(-0.5, -0.5) @ H_ground[:n], _pixel_shift(-0.5, -0.5 - a) @ H_ground[n:]])
+        sky = np.concatenate([_pixel_shift(-0.5, -0.5) @ H_sky[:n], _pixel_shift(-0.5, -0.5 - a) @ H_sky[n:]])
+        pairs = list(zip(ground @ into, sky @ into))
+        first = tuple((r0, r1, pairs[2 * k], pairs[2 * k + 1]) for k, (r0, r1) in enumerate(runs))
+        finer = tuple((start - a, stop - a, pairs[n + k]) for k, (start, stop) in enumerate(bands[1:]))
+        split, sky_mask = self._horizon_rows(a=a, b=b, R0=R0)
         return BlurPlan(bands=tuple(bands), first=first, finer=finer, split=split, sky_mask=sky_mask)
 
     def _horizon_rows(self, *, a: int, b: int, R0: np.ndarray
