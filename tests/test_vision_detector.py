@@ -536,6 +536,67 @@ def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
             assert with_split.detect(ghost) == [] and without.detect(ghost) == []
 
 
+def _paint_disc(*, seed: int, paint_rgb, centre=(352.0, 250.0), radius_px=14.0, patch_rgb=None,
+                patch_box=(300, 205, 345, 275), gain=1.0, shadow_k=1.0) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN) with a paint disc (4x4 supersampled coverage) of ``paint_rgb``; with
+    ``patch_rgb``, a box of that colour (x0, y0, x1, y1) touching the disc's left side; the whole scaled by
+    ``gain`` (an exposure: channels clip at 255), and the disc's upper-left cap beyond 0.45 of its radius in a
+    cast shadow that scales everything there by ``shadow_k``."""
+    rng = np.random.default_rng(seed)
+    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    if patch_rgb is not None:
+        x0, y0, x1, y1 = patch_box
+        cov = _coverage(lambda x, y: (x >= x0) & (x < x1) & (y >= y0) & (y < y1))
+        img = img * (1.0 - cov[..., None]) + np.array(patch_rgb, np.float32) * cov[..., None]
+    cov = _disc_coverage(centre, radius_px)
+    img = (img * (1.0 - cov[..., None]) + np.array(paint_rgb, np.float32) * cov[..., None]) * gain
+    shadow = _coverage(lambda x, y: (x - centre[0]) + (y - centre[1]) < -0.45 * radius_px * math.sqrt(2.0))
+    img *= 1.0 - (1.0 - shadow_k) * shadow[..., None]
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_marker_merged_with_a_paler_patch_of_its_hue_is_its_darker_part():
+    """A pale green marker touching a paler green box (an occluder of its hue): the mask holds both as one blob
+    that passes every test, its chroma classes too close to split by chroma; the marker is the blob's darker
+    part in the min channel (paint absorbs), SplitParams.merged_min_darkness_separation_dn."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    without = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(
+        params.split, merged_min_darkness_separation_dn=math.inf)))
+    for seed in range(3):
+        img = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(170.0, 205.0, 180.0))
+        # measured: (352.3, 250.0), semi-major 14.2 px, against the merged blob's (328, 242) and 39 px
+        dets = MarkerDetector().detect(img)
+        assert [d.color for d in dets] == ["green"], dets
+        assert math.hypot(dets[0].u_px - 352.0, dets[0].v_px - 250.0) < 0.6
+        assert dets[0].radius_px == pytest.approx(14.0, abs=1.0) and dets[0].source == "merged"
+        merged = without.detect(img)
+        assert [d.color for d in merged] == ["green"] and merged[0].source == "blob"
+        assert math.hypot(merged[0].u_px - 352.0, merged[0].v_px - 250.0) > 20.0
+
+
+def test_shadowed_marker_whose_lit_side_clips_is_not_split_by_its_min_channel():
+    """A pale blue marker over-exposed (x1.6: its blue clips) with a cast shadow over a cap of it: the shadowed
+    cap is the darker class of the min channel, but the lit rest clips (SplitParams.merged_max_bright_clipped_frac),
+    so the marker is not replaced by its shadowed part."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    no_limit = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(
+        params.split, merged_max_bright_clipped_frac=1.0)))
+    img = _paint_disc(seed=0, paint_rgb=(120.0, 140.0, 220.0), gain=1.6, shadow_k=0.5)
+    # measured: (351.4, 249.6) with the limit; without it the part (345.4, 243.1), 9.5 px off
+    dets = MarkerDetector().detect(img)
+    assert [d.color for d in dets] == ["blue"] and dets[0].source == "blob"
+    assert math.hypot(dets[0].u_px - 352.0, dets[0].v_px - 250.0) < 1.0
+    split = no_limit.detect(img)
+    assert [d.source for d in split] == ["merged"]
+    assert math.hypot(split[0].u_px - 352.0, split[0].v_px - 250.0) > 5.0
+
+
 def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0) -> np.ndarray:
     """A gray floor (120 DN, noise 2 DN) with either a soft additive red lens ghost (the generator's logistic
     disc profile, edge 0.12 of its radius, adding (80, 14, 9) DN at its centre) or a red paint disc (4x4
@@ -625,25 +686,30 @@ def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
 
 def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
     """The red marker and the reddish box in front of it form one blob that passes every test, centred on the
-    box; split at its own Otsu level (SplitParams.merged_*, on by default at the measured 40 levels), the
-    detection is the marker's visible part."""
+    box; split at its own Otsu level of chroma (SplitParams.merged_*, on by default at the measured 40 levels),
+    the detection is the marker's visible part; the split by the min channel alone finds the same part."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
-    with_unmerge = MarkerDetector()
-    without = MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), split=dataclasses.replace(DetectorParams().split, merged_min_separation_dn=math.inf)))
+    split = DetectorParams().split
+
+    def detector(**changes) -> MarkerDetector:
+        return MarkerDetector(params=dataclasses.replace(DetectorParams(), split=dataclasses.replace(split, **changes)))
+    without = detector(merged_min_separation_dn=math.inf, merged_min_darkness_separation_dn=math.inf)
+    by_darkness = detector(merged_min_separation_dn=math.inf)
     for seed in range(2):
         img = _red_marker_behind_a_reddish_box(seed=seed)
-        # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px
+        # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px (by the
+        # min channel (315.2, 240.0), 14.3 px)
         merged = without.detect(img)
         assert [d.color for d in merged] == ["red"] and merged[0].u_px > 330.0, merged
         assert merged[0].source == "blob"
-        dets = with_unmerge.detect(img)
-        assert [d.color for d in dets] == ["red"], dets
-        assert dets[0].source == "merged"
-        assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
-        assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)
+        for det in (MarkerDetector(), by_darkness):
+            dets = det.detect(img)
+            assert [d.color for d in dets] == ["red"], dets
+            assert dets[0].source == "merged"
+            assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
+            assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)
 
 
 def _washed_out_disc(*, seed: int, paint: bool) -> np.ndarray:

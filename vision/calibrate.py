@@ -382,8 +382,9 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
 
 def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     """The detector the detection curves and the hue widening score: the default one with ``thresholds``, less the
-    two stages that repair large blobs after the masks -- the split of a passing blob merged with a patch of its
-    hue (``SplitParams.merged_min_separation_dn``) and the search relative to the surround around the markers
+    two stages that repair large blobs after the masks -- the splits of a passing blob merged with a patch of its
+    hue (``SplitParams.merged_min_separation_dn`` and ``merged_min_darkness_separation_dn``) and the search
+    relative to the surround around the markers
     found (``FrameSurroundParams``) -- and the relabelling of green and blue blobs by their channel order
     (``BlobParams.channel_order_pair``), which hands one colour's detections to the other, and the overlap test
     (``OverlapParams``), which drops one colour's detection for another's.
@@ -404,7 +405,8 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     trading far markers against false detections as only the hint-free detector has to."""
     params = DetectorParams()
     return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
-        params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf),
+        params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf,
+                                          merged_min_darkness_separation_dn=math.inf),
         frame_surround=dataclasses.replace(params.frame_surround, enabled=False),
         overlap=dataclasses.replace(params.overlap, enabled=False),
         blob=dataclasses.replace(params.blob, small_contrast_noise_k=params.blob.contrast_noise_k,

@@ -305,7 +305,11 @@ class SplitParams:
     tested as blobs, once (no further split).  A part must also be larger and score higher than a blob must
     (a split finds round cores in textured grass and in soft lens-flare rings too, mostly small and of low
     contrast); of several passing parts of one blob the best-scoring is kept.  Measured on the bench's paper
-    and approach sets, seeds 0 and 1 (which these limits were read from) and 2 (held out): see vision/README.md."""
+    and approach sets, seeds 0 and 1 (which these limits were read from) and 2 (held out): see vision/README.md.
+
+    A blob that passes is split too where it is a marker merged with a patch of its hue (``merged_*``): by its
+    chroma where the two classes lie far apart (the marker the more saturated part), else by its min channel (the
+    marker the darker, absorbing part) where the rest does not clip."""
 
     enabled: bool = True
     min_area_px: int = 40           # px^2, 0-: only blobs of at least this many pixels are split (a part must
@@ -326,6 +330,17 @@ class SplitParams:
                                     # semi-majors from its centre: a marker merged with a weaker patch of its
                                     # hue (seed 0 paper set: merged blobs 41-79 levels and 0.59-0.80; markers:
                                     # 1 of 1140 both)
+    merged_min_darkness_separation_dn: float = 50.0  # min-channel levels (0-255; inf: off): a blob that passed
+                                    # and was not split by chroma is split by its min channel (paint absorbs: the
+                                    # darker class is the marker) where the two classes' means lie this far apart ...
+    merged_min_darkness_offset_major_frac: float = 0.5  # ... and the darker class's centroid lies this many of the
+                                    # blob's semi-majors from its centre ...
+    merged_max_bright_clipped_frac: float = 0.5  # 0-1: ... and at most this share of the rest's pixels clip
+                                    # (HysteresisParams.clipped_val_dn: at high exposure a marker's lit side clips
+                                    # and its shadowed side is then the darker class).  Paper sets 0-9: 4 merged
+                                    # blobs -> their markers, 2 centres closer, none worse (without the clip limit
+                                    # one shadowed blue marker's centre 1.5 -> 18.6 px); 50-60 levels and 0.5-0.6
+                                    # gave the same (vision/README.md, Detector item 12)
 
 
 @dataclass(frozen=True)
@@ -1139,6 +1154,18 @@ def _otsu_classes(values: np.ndarray) -> tuple[int, float] | None:
     return lvl, int(hist[lvl + 1:] @ levels[lvl + 1:]) / n_high - int(hist[:lvl + 1] @ levels[:lvl + 1]) / n_low
 
 
+def _class_core(plane: np.ndarray, *, blob: np.ndarray, upper: bool, min_separation_dn: float) -> np.ndarray | None:
+    """The pixels of ``blob`` (0/1) in the upper class (``upper``) or the lower one of Otsu's split of ``plane``
+    (uint8, the blob's box) over the blob, 0/1; None where one class is empty or the two classes' means lie less
+    than ``min_separation_dn`` apart (inf: always None)."""
+    if min_separation_dn == math.inf:
+        return None
+    classes = _otsu_classes(plane[blob > 0])
+    if classes is None or classes[1] < min_separation_dn:
+        return None
+    return cv2.bitwise_and(cv2.compare(plane, classes[0], cv2.CMP_GT if upper else cv2.CMP_LE), blob)
+
+
 def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The connected components (8-connected) of ``loose_mask`` (or ``mask``) that hold a ``seeds`` pixel
     (a flood fill from one pixel of each seed blob: the cost scales with the grown area, not the frame)."""
@@ -1476,20 +1503,20 @@ class MarkerDetector:
             level, _ = cv2.threshold(c_blob[blob > 0].reshape(-1, 1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
             if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
                 return False
-            part = best_part(blob, box=(bx, by), level=int(level), color=color, source="split", reject=reject)
+            core = cv2.bitwise_and(_at_least(c_blob, int(level) + 1), blob)      # above the level: 0/1 pixels
+            part = best_part(blob, box=(bx, by), core=core, color=color, source="split", reject=reject)
             if part is not None:
                 found.append(part)
             return part is not None
 
-        def best_part(blob: np.ndarray, *, box: tuple[int, int], level: int, color: str, source: str,
+        def best_part(blob: np.ndarray, *, box: tuple[int, int], core: np.ndarray, color: str, source: str,
                       reject) -> MarkerDetection | None:
-            """The best-scoring passing part of ``blob`` (at ``box`` = (x, y), region coordinates) above chroma
-            ``level`` that is large and strong enough (SplitParams), a detection of ``source`` ("split" or
-            "merged"), or None; ``found`` is left as it was.  Its rejections are counted as "<source>_<test>"."""
+            """The best-scoring passing part of ``blob`` (at ``box`` = (x, y), region coordinates) among the outer
+            contours of ``core`` (0/1, the blob's pixels of one class: :func:`_class_core`) that is large and
+            strong enough (SplitParams), a detection of ``source`` ("split" or "merged"), or None; ``found`` is left
+            as it was.  Its rejections are counted as "<source>_<test>"."""
             prefix = source + "_"
             bx, by = box
-            c_blob = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]]
-            core = cv2.bitwise_and(_at_least(c_blob, level + 1), blob)
             before = len(found)
             for part in cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(bx, by))[0]:
                 if len(part) >= 3:
@@ -1505,27 +1532,41 @@ class MarkerDetector:
 
         def unmerge(color: str, reject) -> None:
             """Where the detection just found is a marker merged with a weaker patch of its hue that still passed
-            (an occluder or ghost of the marker's hue), replace it by its core (SplitParams.merged_*)."""
-            if not (spp.enabled and spp.merged_min_separation_dn < math.inf):
+            (an occluder or ghost of the marker's hue), replace it by its core (SplitParams.merged_*): the blob's
+            high-chroma class, or else its darker class."""
+            if not spp.enabled:
                 return
             d = found[-1]
             bx, by, blob = blobs[id(d)]
-            inside = blob > 0
-            values = sat[by:by + blob.shape[0], bx:bx + blob.shape[1]][inside]
-            if values.size < spp.min_area_px:
+            if cv2.countNonZero(blob) < spp.min_area_px:
                 return
-            classes = _otsu_classes(values)
-            if classes is None or classes[1] < spp.merged_min_separation_dn:
+            rows, cols = slice(by, by + blob.shape[0]), slice(bx, bx + blob.shape[1])
+
+            def off_centre(core: np.ndarray) -> float:
+                """The core's centroid (binary moments: exact integer sums) from the detection, in its semi-majors."""
+                m = cv2.moments(core)
+                return math.hypot(m["m10"] / m["m00"] + bx + 0.5 + x0 - d.u_px,
+                                  m["m01"] / m["m00"] + by + 0.5 + y0 - d.v_px) / d.radius_px
+
+            core = _class_core(sat[rows, cols], blob=blob, upper=True, min_separation_dn=spp.merged_min_separation_dn)
+            if core is not None and off_centre(core) >= spp.merged_min_offset_major_frac:
+                part = best_part(blob, box=(bx, by), core=core, color=color, source="merged", reject=reject)
+                if part is not None:
+                    found[-1] = part
                 return
-            level = classes[0]
-            # the upper class's centroid, from the binary moments of its pixels (exact integer sums)
-            upper = cv2.moments(cv2.bitwise_and(_at_least(sat[by:by + blob.shape[0], bx:bx + blob.shape[1]], level + 1),
-                                                blob))                          # 0/1 pixels
-            off = math.hypot(upper["m10"] / upper["m00"] + bx + 0.5 + x0 - d.u_px,
-                             upper["m01"] / upper["m00"] + by + 0.5 + y0 - d.v_px)
-            if off < spp.merged_min_offset_major_frac * d.radius_px:
+            # Paint absorbs, so a marker is the darker part of its blob in the min channel, the rest light added over
+            # the floor (a ghost, a veil) or a paler surface of its hue (an occluder); not where the rest clips: at
+            # high exposure that is the marker's own lit side, and the darker part its shadowed side.  The part
+            # must pass every test as a blob of its own (a shadow's cap of a disc does not).
+            core = _class_core(min_channel(img[rows, cols]), blob=blob, upper=False,
+                               min_separation_dn=spp.merged_min_darkness_separation_dn)
+            if core is None or off_centre(core) < spp.merged_min_darkness_offset_major_frac:
                 return
-            part = best_part(blob, box=(bx, by), level=level, color=color, source="merged", reject=reject)
+            rest = cv2.subtract(blob, core)
+            clipped_px = cv2.countNonZero(cv2.bitwise_and(_at_least(val[rows, cols], hp.clipped_val_dn), rest))
+            if clipped_px > spp.merged_max_bright_clipped_frac * cv2.countNonZero(rest):
+                return
+            part = best_part(blob, box=(bx, by), core=core, color=color, source="merged", reject=reject)
             if part is not None:
                 found[-1] = part
 
