@@ -597,9 +597,10 @@ def test_shadowed_marker_whose_lit_side_clips_is_not_split_by_its_min_channel():
     assert math.hypot(split[0].u_px - 352.0, split[0].v_px - 250.0) > 5.0
 
 
-def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0) -> np.ndarray:
+def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0,
+                        ghost_rgb=(80.0, 14.0, 9.0)) -> np.ndarray:
     """A gray floor (120 DN, noise 2 DN) with either a soft additive red lens ghost (the generator's logistic
-    disc profile, edge 0.12 of its radius, adding (80, 14, 9) DN at its centre) or a red paint disc (4x4
+    disc profile, edge 0.12 of its radius, adding ``ghost_rgb`` DN at its centre) or a red paint disc (4x4
     supersampled coverage) of the same size at the same place."""
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
@@ -610,7 +611,7 @@ def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius
     else:
         d = np.hypot(xx - centre[0], yy - centre[1])
         profile = 1.0 / (1.0 + np.exp(np.minimum((d - radius_px) / (0.12 * radius_px), 50.0)))
-        img += profile[..., None] * np.array([80.0, 14.0, 9.0], np.float32)
+        img += profile[..., None] * np.array(ghost_rgb, np.float32)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -622,8 +623,8 @@ def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
 
     from vision.detector import DetectorParams, MarkerDetector
     with_lift = MarkerDetector()
-    without = MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), blob=dataclasses.replace(DetectorParams().blob, max_min_lift_dn=math.inf)))
+    without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
+        DetectorParams().blob, max_min_lift_dn=math.inf, max_min_lift_over_ring_q75_dn=math.inf)))
     for seed in range(3):
         ghost = _red_ghost_or_paint(seed=seed, paint=False)
         # measured: without the test one red detection of semi-major 27.1 px; with it, rejected as "lift"
@@ -631,6 +632,26 @@ def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
         dets, rejected = with_lift.detect_with_rejections(ghost)
         assert dets == [] and rejected.get("lift") == 1, (dets, rejected)
         paint = with_lift.detect(_red_ghost_or_paint(seed=seed, paint=True))
+        assert [d.color for d in paint] == ["red"]
+        assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.2
+
+
+def test_red_ghost_that_lifts_the_darkest_channel_a_little_is_light_not_paint():
+    """A red ghost that adds only 5 and 4 DN of green and blue lifts the mean min channel under the 4 DN of
+    BlobParams.max_min_lift_dn, but its median min channel stands above the 75th percentile of its ring's
+    (max_min_lift_over_ring_q75_dn): no marker; the paint disc in its place is darker than all its ring."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    mean_only = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
+        params.blob, max_min_lift_over_ring_q75_dn=math.inf)))
+    for seed in range(3):
+        ghost = _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(80.0, 5.0, 4.0))
+        assert [d.color for d in mean_only.detect(ghost)] == ["red"]     # the mean lift alone lets it through
+        dets, rejected = MarkerDetector().detect_with_rejections(ghost)
+        assert dets == [] and rejected.get("lift") == 1, (dets, rejected)
+        paint = MarkerDetector().detect(_red_ghost_or_paint(seed=seed, paint=True))
         assert [d.color for d in paint] == ["red"]
         assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.2
 

@@ -234,6 +234,14 @@ class BlobParams:
                                     # for every colour: yellow paint is brighter than dark asphalt in every
                                     # channel (lifts of 5-23 there); grown blobs pass HysteresisParams'
                                     # darkening test instead
+    max_min_lift_over_ring_q75_dn: float = 0.25  # min(R, G, B) levels (0-50; inf: off): ... or whose median min
+                                    # channel stands more than this above the 75th percentile of their ring's (not
+                                    # for grown blobs: a grown ghost merged with a marker is the merged split's).  A
+                                    # mean lets a ghost whose lift is small on average through; paint is darker than
+                                    # most of its surround in its darkest channel, light added over the floor is not.
+                                    # Generator sets 0-14 (4500 paper, 1500 approach images; 10-14 held out): 11
+                                    # red ghosts fewer, no marker lost (red markers found lie 0 and up; at 0.5 a dim
+                                    # approach marker went)
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
     channel_order_pair: tuple[str, ...] = ("green", "blue")  # two colours whose paints keep one channel order
@@ -1469,6 +1477,11 @@ class MarkerDetector:
                     reject("darkening")
                     return False
                 if -darkening > bp.max_min_lift_dn:
+                    reject("lift")
+                    return False
+                if not grown and color in bp.lift_test_colors and has_ring and (
+                        float(np.median(mc[inner > 0])) - float(np.percentile(mc[ring > 0], 75))
+                        > bp.max_min_lift_over_ring_q75_dn):
                     reject("lift")
                     return False
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
