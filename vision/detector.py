@@ -1517,15 +1517,15 @@ class MarkerDetector:
             if level < self.thresholds.blob[color].sat_min + spp.min_level_gap:
                 return False
             core = cv2.bitwise_and(_at_least(c_blob, int(level) + 1), blob)      # above the level: 0/1 pixels
-            part = best_part(blob, box=(bx, by), core=core, color=color, source="split", reject=reject)
+            part = best_part(core, box=(bx, by), color=color, source="split", reject=reject)
             if part is not None:
                 found.append(part)
             return part is not None
 
-        def best_part(blob: np.ndarray, *, box: tuple[int, int], core: np.ndarray, color: str, source: str,
+        def best_part(core: np.ndarray, *, box: tuple[int, int], color: str, source: str,
                       reject) -> MarkerDetection | None:
-            """The best-scoring passing part of ``blob`` (at ``box`` = (x, y), region coordinates) among the outer
-            contours of ``core`` (0/1, the blob's pixels of one class: :func:`_class_core`) that is large and
+            """The best-scoring passing part of a blob (its box at ``box`` = (x, y), region coordinates) among the
+            outer contours of ``core`` (0/1, the blob's pixels of one class: :func:`_class_core`) that is large and
             strong enough (SplitParams), a detection of ``source`` ("split" or "merged"), or None; ``found`` is left
             as it was.  Its rejections are counted as "<source>_<test>"."""
             prefix = source + "_"
@@ -1563,7 +1563,7 @@ class MarkerDetector:
 
             core = _class_core(sat[rows, cols], blob=blob, upper=True, min_separation_dn=spp.merged_min_separation_dn)
             if core is not None and off_centre(core) >= spp.merged_min_offset_major_frac:
-                part = best_part(blob, box=(bx, by), core=core, color=color, source="merged", reject=reject)
+                part = best_part(core, box=(bx, by), color=color, source="merged", reject=reject)
                 if part is not None:
                     found[-1] = part
                 return
@@ -1579,7 +1579,7 @@ class MarkerDetector:
             clipped_px = cv2.countNonZero(cv2.bitwise_and(_at_least(val[rows, cols], hp.clipped_val_dn), rest))
             if clipped_px > spp.merged_max_bright_clipped_frac * cv2.countNonZero(rest):
                 return
-            part = best_part(blob, box=(bx, by), core=core, color=color, source="merged", reject=reject)
+            part = best_part(core, box=(bx, by), color=color, source="merged", reject=reject)
             if part is not None:
                 found[-1] = part
 

@@ -715,11 +715,11 @@ class ImagingPipeline:
         """H_ground, H_sky (continuous pixel coordinates) and the ray matrix R_k K^-1 of
         :meth:`warp_to_mid_exposure`'s equations, each (n, 3, 3), for the cameras ``dts_s`` (n,) off
         mid-exposure; ``mid``: the mid-exposure camera's pose (R_0, p_0), where the caller has it."""
-        if mid is None:
-            R0, p0 = (m[0] for m in self._camera_poses_at(state=state, dts_s=np.zeros(1)))
+        if mid is None:             # the mid-exposure camera in the same batch, first
+            R, p = self._camera_poses_at(state=state, dts_s=np.concatenate([[0.0], dts_s]))
+            (R0, Rk), (p0, pk) = (R[0], R[1:]), (p[0], p[1:])
         else:
-            R0, p0 = mid
-        Rk, pk = self._camera_poses_at(state=state, dts_s=dts_s)
+            (R0, p0), (Rk, pk) = mid, self._camera_poses_at(state=state, dts_s=dts_s)
         ray = Rk @ self._K_inv
         plane = np.zeros_like(Rk)
         plane[:, :, 2] = pk - p0                      # (p_k - p_0) e_z^T
@@ -754,9 +754,10 @@ class ImagingPipeline:
         stacked = np.concatenate([H_ground, H_sky, ray[:, 2:3]], axis=1)       # (n, 7, 3)
         ys = (stacked.reshape(-1, 3) @ columns).reshape(len(stacked), 7, -1)   # x_ground, x_sky, d_z
         norms = self._coarse_ray_norms(step_px=MOTION_GRID_PX, pad_cells=pad_cells)     # (hc, wc)
+        min_dz = 1e-6 * norms.reshape(-1)
         out = []
         for y in ys:
-            ground = y[6] > 1e-6 * norms.reshape(-1)
+            ground = y[6] > min_dz
             z = np.maximum(np.where(ground, y[2], y[5]), 1e-9)
             out.append(((np.where(ground, y[0], y[3]) / z - 0.5).reshape(norms.shape),
                         (np.where(ground, y[1], y[4]) / z - 0.5).reshape(norms.shape)))
@@ -903,9 +904,9 @@ class ImagingPipeline:
         dts_s += [exposure_s * 0.5 ** level for level in range(2, len(bands) + 1)]
         H_ground, H_sky, _ = self._warp_homographies(state=state, dts_s=np.array(dts_s), mid=(R0, p0))
         n = 2 * len(runs)           # the first level reads the frame, the finer ones the band's own rows
-        ground = np.concatenate([_pixel_shift(-0.5, -0.5) @ H_ground[:n], _pixel_shift(-0.5, -0.5 - a) @ H_ground[n:]])
-        sky = np.concatenate([_pixel_shift(-0.5, -0.5) @ H_sky[:n], _pixel_shift(-0.5, -0.5 - a) @ H_sky[n:]])
-        pairs = list(zip(ground @ into, sky @ into))
+        ground, sky = (np.concatenate([_pixel_shift(-0.5, -0.5) @ H[:n], _pixel_shift(-0.5, -0.5 - a) @ H[n:]]) @ into
+                       for H in (H_ground, H_sky))
+        pairs = list(zip(ground, sky))
         first = tuple((r0, r1, pairs[2 * k], pairs[2 * k + 1]) for k, (r0, r1) in enumerate(runs))
         finer = tuple((start - a, stop - a, pairs[n + k]) for k, (start, stop) in enumerate(bands[1:]))
         split, sky_mask = self._horizon_rows(a=a, b=b, R0=R0)
