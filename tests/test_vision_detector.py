@@ -932,3 +932,77 @@ def test_pieces_of_one_marker_are_one_detection():
     far = [_ellipse_blob(centre=(60, 100), axes=(20, 20), canvas=(200, 400)),
            _ellipse_blob(centre=(220, 100), axes=(20, 20), canvas=(200, 400))]
     assert pieces(far, colors=("blue", "blue")) == set()
+
+
+def _outline_spread(mask: np.ndarray) -> float:
+    import cv2
+
+    from vision.detector import _moment_ellipse, outline_radius_spread
+    cnt = max(cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
+    x, y, w, h = cv2.boundingRect(cnt)
+    return outline_radius_spread(cnt, ellipse=_moment_ellipse(cv2.moments(mask[y:y + h, x:x + w], True)),
+                                 origin=(x, y))
+
+
+def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
+    """The moment ellipse is affine-covariant: a pixelised ellipse of any axes and angle keeps its outline on it
+    (spread under 0.07 from 3 px semi-minor up), a rectangle or parallelogram of any aspect does not (0.10 and up,
+    its corners at 1.22 of the radius), nor a half disc."""
+    import cv2
+    for a, b, ang in [(10, 10, 0), (20, 8, 30), (30, 20, 70), (12, 4, 10), (8, 3, 0), (40, 6, 135)]:
+        m = np.zeros((100, 100), np.uint8)
+        cv2.ellipse(m, (50, 50), (a, b), ang, 0, 360, 1, thickness=-1)
+        assert _outline_spread(m) < 0.07, (a, b, ang, _outline_spread(m))
+    for w, h, ang, shear in [(20, 20, 0, 0.0), (30, 12, 30, 0.0), (24, 24, 45, 0.7), (12, 20, 20, -0.5)]:
+        m = np.zeros((100, 100), np.uint8)
+        corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]], np.float64) / 2.0
+        corners[:, 0] += shear * corners[:, 1]
+        c, s = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        pts = corners @ np.array([[c, s], [-s, c]]) + 50.0
+        cv2.fillPoly(m, [np.rint(pts).astype(np.int32)], 1)
+        assert _outline_spread(m) > 0.10, (w, h, ang, shear, _outline_spread(m))
+    m = np.zeros((100, 100), np.uint8)
+    cv2.ellipse(m, (50, 50), (20, 12), 0, 0, 180, 1, thickness=-1)
+    assert _outline_spread(m) > 0.10
+
+
+def _dark_disc_and_box(*, seed: int) -> np.ndarray:
+    """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of 20 px at (220, 240) and a
+    parallelogram of the same paint and area at (420, 240) (an occluder box seen obliquely), 4x4 supersampled.
+    Their raw chroma, 9 levels over a floor of 0 (its noise common to the channels), lies between 0.75 and 1 of
+    BlobParams.min_raw_contrast_dn."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([30.0, 30.0, 30.0], np.float32)
+    img = floor + rng.normal(0.0, 1.0, (480, 640, 1)).astype(np.float32)
+    half = math.sqrt(math.pi) * 20.0 / 2.0
+    for cov in (_disc_coverage((220.0, 240.0), 20.0),
+                _coverage(lambda x, y: (np.abs((x - 420.0) - 0.7 * (y - 240.0)) < half) & (np.abs(y - 240.0) < half))):
+        img = img * (1.0 - cov[..., None]) + (np.array([25.0, 34.0, 27.0], np.float32) + (img - floor)) * cov[..., None]
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_large_blob_with_an_elliptical_outline_needs_fewer_noise_sigmas():
+    """EllipticalOutlineParams: in a dark frame the raw-chroma noise term sets the contrast floor; a dark green disc
+    whose contrast lies under it (at 4 sigmas) but above 3 sigmas is found by its elliptical outline, and not with
+    the rule off; a parallelogram of the same paint and area is not found (its outline's spread), though it would
+    be with the spread limit lifted."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector
+    P = DetectorParams()
+
+    def with_outline(outline):
+        return MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(P.blob, elliptical=outline)))
+
+    off = with_outline(EllipticalOutlineParams(contrast_noise_k=P.blob.contrast_noise_k))
+    no_spread_limit = with_outline(EllipticalOutlineParams(max_radius_spread=1.0))
+    for seed in range(3):
+        img = _dark_disc_and_box(seed=seed)
+        dets = MarkerDetector().detect(img)
+        # measured: one green detection at (220.0, 240.0), semi-major 20.2-20.3 px
+        assert [d.color for d in dets] == ["green"], dets
+        assert math.hypot(dets[0].u_px - 220.0, dets[0].v_px - 240.0) < 0.1
+        assert abs(dets[0].radius_px - 20.0) < 1.0
+        dets, rejected = off.detect_with_rejections(img)
+        assert dets == [] and rejected.get("contrast") == 2, (dets, rejected)
+        assert sorted(round(d.u_px) for d in no_spread_limit.detect(img)) == [220, 420]

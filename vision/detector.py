@@ -162,6 +162,31 @@ class LowContrastParams:
 
 
 @dataclass(frozen=True)
+class EllipticalOutlineParams:
+    """A blob whose outline is an ellipse needs fewer noise sigmas.
+
+    The noise terms of BlobParams' contrast test are per pixel: a blob that the chroma threshold cuts out of
+    pure noise has a ring contrast of 2-3 of them, and a ragged outline.  A blob of hundreds of pixels whose
+    outline lies on its own moment ellipse (:func:`outline_radius_spread`) is not cut out of noise: its mean
+    over the blob is many times quieter than one pixel.  In low exposure and under noise the per-pixel terms
+    (the quantisation and JPEG chroma errors that the normalisation amplifies in dark pixels) reach 40-60 levels
+    of the chroma feature, and markers of 500-1700 px with a ring contrast of 0.8-1.0 of them failed
+    (bench_detector paper sets, seeds 0-4: 13 of the blue and green markers missed under low exposure and
+    noise).  What else reaches that band is ellipse-shaped less often than a disc: the coloured occluder
+    boxes (a square's outline reaches 1.22 and 0.87 of its moment ellipse's radius: spread 0.10 and up) and
+    small noise blobs (under 150 px).  The fixed floor ``BlobParams.min_sat_contrast`` still applies.
+    """
+
+    min_area_px: int = 300          # px, range 0-100000: only blobs at least this large ...
+    max_radius_spread: float = 0.09  # ... whose outline's radius spread (:func:`outline_radius_spread`; a
+                                    # pixelised disc 0.01-0.05, a square 0.10, a half disc 0.15; range 0-1) is at
+                                    # most this ...
+    contrast_noise_k: float = 3.0   # ... need this many noise sigmas in both noise tests instead of
+                                    # BlobParams.contrast_noise_k, and min_raw_contrast_dn scaled alike (range 0-10;
+                                    # BlobParams.contrast_noise_k: off)
+
+
+@dataclass(frozen=True)
 class BlobParams:
     """Shape and contrast tests of the blob pipeline."""
 
@@ -244,6 +269,8 @@ class BlobParams:
                                     # approach marker went)
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
+    elliptical: EllipticalOutlineParams = EllipticalOutlineParams()   # fewer noise sigmas for large blobs
+                                    # with an elliptical outline
     channel_order_pair: tuple[str, ...] = ("green", "blue")  # two colours whose paints keep one channel order
                                     # (green paint's G at least its B, blue paint's B at least its G: generator
                                     # hues 108-150 and 205-232 deg; a gain, a clip or a white veil keeps the
@@ -646,6 +673,25 @@ def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
     l1, l2 = tr / 2.0 + disc, max(tr / 2.0 - disc, 1e-9)
     angle = 0.5 * math.atan2(2.0 * a_xy, a_xx - a_yy)
     return cx, cy, 2.0 * math.sqrt(l1), 2.0 * math.sqrt(l2), angle
+
+
+def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
+                          origin: tuple[int, int]) -> float:
+    """How far a blob's outline departs from its moment ellipse: std(rho) / mean(rho) over the contour's points.
+
+        rho_i = sqrt((d_i . e_1 / a)^2 + (d_i . e_2 / b)^2),   d_i = p_i - c
+
+    with ``ellipse`` = (c - origin, a, b, angle) the blob's moment ellipse (:func:`_moment_ellipse`, centre relative
+    to ``origin`` in the contour's coordinates) and e_1, e_2 its axes.  Why: the moment ellipse is
+    affine-covariant, so every view of a disc (an ellipse) has its edge at rho = 1 all round and a spread from
+    pixelisation alone, while every view of a square (locally affine: any perspective foreshortening) keeps its
+    corners at 1.22 and its edge midpoints at 0.87 of it (spread 0.10)."""
+    cx, cy, a, b, ang = ellipse
+    d = cnt.reshape(-1, 2).astype(np.float64) - (origin[0] + cx, origin[1] + cy)
+    c, s = math.cos(ang), math.sin(ang)
+    rho = np.hypot((d[:, 0] * c + d[:, 1] * s) / a, (d[:, 1] * c - d[:, 0] * s) / b)
+    mean = float(rho.mean())
+    return float(rho.std()) / mean if mean > 0.0 else math.inf
 
 
 def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, v_px: float
@@ -1438,9 +1484,19 @@ class MarkerDetector:
             # a darker surround divides the same sensor noise by less: the feature's noise there is larger
             ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if has_ring
                             else typical_divisor)
-            noise_contrast = max(noise_k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
-                                 bp.min_raw_contrast_dn * (noise_k / bp.contrast_noise_k)
-                                 * self.params.features.ref_level / ring_divisor)
+
+            def noise_floor(k: float) -> float:
+                return max(k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
+                           bp.min_raw_contrast_dn * (k / bp.contrast_noise_k) * self.params.features.ref_level
+                           / ring_divisor)
+
+            noise_contrast = noise_floor(noise_k)
+            ep = bp.elliptical
+            if (bp.min_sat_contrast <= contrast < noise_contrast and area >= ep.min_area_px
+                    and ep.contrast_noise_k < noise_k
+                    and outline_radius_spread(cnt, ellipse=ell, origin=(bx, by)) <= ep.max_radius_spread):
+                noise_k = ep.contrast_noise_k          # in the local noise test below as well
+                noise_contrast = noise_floor(noise_k)
             mc = None                           # the min channel around the blob, once computed
             if contrast < max(bp.min_sat_contrast, noise_contrast):
                 # under the fixed floor but above the noise: a large elliptical blob that absorbs light still passes
