@@ -624,7 +624,8 @@ def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
     from vision.detector import DetectorParams, MarkerDetector
     with_lift = MarkerDetector()
     without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
-        DetectorParams().blob, max_min_lift_dn=math.inf, max_min_lift_over_ring_q75_dn=math.inf)))
+        DetectorParams().blob, max_min_lift_dn=math.inf, max_min_lift_over_ring_q75_dn=math.inf,
+        max_min_lift_over_ring_median_dn=math.inf)))
     for seed in range(3):
         ghost = _red_ghost_or_paint(seed=seed, paint=False)
         # measured: without the test one red detection of semi-major 27.1 px; with it, rejected as "lift"
@@ -1006,3 +1007,43 @@ def test_large_blob_with_an_elliptical_outline_needs_fewer_noise_sigmas():
         dets, rejected = off.detect_with_rejections(img)
         assert dets == [] and rejected.get("contrast") == 2, (dets, rejected)
         assert sorted(round(d.u_px) for d in no_spread_limit.detect(img)) == [220, 420]
+
+
+def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
+    """A floor (100 DN, noise 2 DN) whose part right of x = 338.2 (0.7 of the disc's radius past its centre) is
+    sunlit (+40 DN), with either a soft red lens ghost of 26 px at (320, 240) (the generator's logistic profile,
+    adding (80, 11, 10) DN at its centre) or a red paint disc (4x4 supersampled coverage) in its place."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    lit = _coverage(lambda x, y: x >= 320.0 + 0.7 * 26.0)
+    img = np.repeat((100.0 + 40.0 * lit)[..., None] + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32), 3, axis=2)
+    if paint:
+        cov = _disc_coverage((320.0, 240.0), 26.0)
+        img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+    else:
+        profile = 1.0 / (1.0 + np.exp(np.minimum((np.hypot(xx - 320.0, yy - 240.0) - 26.0) / (0.12 * 26.0), 50.0)))
+        img += profile[..., None] * np.array([80.0, 11.0, 10.0], np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_red_ghost_whose_ring_reaches_into_sunlight_is_light_not_paint():
+    """A red ghost over a shadow's edge: the sunlit quarter of its ring lifts the ring's mean and its upper
+    quartile above the ghost's min channel, so the mean lift and the q75 test let it through; its median min
+    channel still stands 4-5 above the ring's median (BlobParams.max_min_lift_over_ring_median_dn): no marker.
+    The paint disc in its place is found.  Growth is off: the calibrated mask's blob is what these tests judge
+    (a grown blob passes HysteresisParams' darkening test instead)."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, HysteresisParams, MarkerDetector
+    params = dataclasses.replace(DetectorParams(), hysteresis=HysteresisParams(enabled=False))
+    without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
+        params.blob, max_min_lift_over_ring_median_dn=math.inf)))
+    detector = MarkerDetector(params=params)
+    for seed in range(3):
+        ghost = _red_ghost_on_a_shadow_edge(seed=seed, paint=False)
+        assert [d.color for d in without.detect(ghost)] == ["red"]
+        dets, rejected = detector.detect_with_rejections(ghost)
+        assert dets == [] and rejected.get("lift") == 1, (dets, rejected)
+        paint = detector.detect(_red_ghost_on_a_shadow_edge(seed=seed, paint=True))
+        assert [d.color for d in paint] == ["red"]
+        assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.3

@@ -267,6 +267,16 @@ class BlobParams:
                                     # Generator sets 0-14 (4500 paper, 1500 approach images; 10-14 held out): 11
                                     # red ghosts fewer, no marker lost (red markers found lie 0 and up; at 0.5 a dim
                                     # approach marker went)
+    max_min_lift_over_ring_median_dn: float = 3.0  # min(R, G, B) levels (0-50; inf: off): ... or, where the
+                                    # blob has an interior (semi-minor at least lift_median_min_semi_minor_px),
+                                    # whose median min channel stands more than this above the ring's median (not for
+                                    # grown blobs either).  A soft ghost's ring lies in its own halo, whose upper
+                                    # quartile reaches the ghost's level: the red ghosts the q75 test let through
+                                    # stood 4-8 above the ring's median, the red calibrated-mask blobs of markers
+                                    # found with such an interior 3 and more below it (paper sets 0-4)
+    lift_median_min_semi_minor_px: float = 6.0  # px (range 0-50): a thinner blob is mostly its blurred edge, whose
+                                    # median takes in the ring's level (an approach marker merged with a ghost, 4 px
+                                    # thick after the blur, stood 5.5 above)
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
     elliptical: EllipticalOutlineParams = EllipticalOutlineParams()   # fewer noise sigmas for large blobs
@@ -1535,11 +1545,13 @@ class MarkerDetector:
                 if -darkening > bp.max_min_lift_dn:
                     reject("lift")
                     return False
-                if not grown and color in bp.lift_test_colors and has_ring and (
-                        float(np.median(mc[inner > 0])) - float(np.percentile(mc[ring > 0], 75))
-                        > bp.max_min_lift_over_ring_q75_dn):
-                    reject("lift")
-                    return False
+                if not grown and color in bp.lift_test_colors and has_ring:
+                    inner_median, ring_mc = float(np.median(mc[inner > 0])), mc[ring > 0]
+                    if (inner_median - float(np.percentile(ring_mc, 75)) > bp.max_min_lift_over_ring_q75_dn
+                            or (b >= bp.lift_median_min_semi_minor_px
+                                and inner_median - float(np.median(ring_mc)) > bp.max_min_lift_over_ring_median_dn)):
+                        reject("lift")
+                        return False
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = min(max(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0), 1.0)
             if bp.coverage_weighted_centre:
