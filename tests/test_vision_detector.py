@@ -896,7 +896,8 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
                     assert not _overlapping(found, ellipses=ellipses, scale=params.scale,
                                             min_semi_minor_px=params.min_semi_minor_px), (runway, height_m, short_m)
                     assert not _pieces_of_one_marker(found, ellipses=ellipses, scale=params.same_color_scale,
-                                                     min_semi_minor_px=params.min_semi_minor_px)
+                                                     min_semi_minor_px=params.min_semi_minor_px,
+                                                     thin_scale=params.thin_piece_scale)
                     same += sum(a.color == b.color for k, a in enumerate(found) for b in found[k + 1:])
                     checked += len(found) * (len(found) - 1) // 2
                     thin += len(_overlapping(found, ellipses=ellipses, scale=params.scale, min_semi_minor_px=0.0))
@@ -906,16 +907,19 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
 
 def test_pieces_of_one_marker_are_one_detection():
     """OverlapParams.same_color_scale: a marker cut in two by an occluder's band is one detection, its larger
-    piece; two markers of one colour as far apart as the layout puts them both stay, and so do two colours."""
+    piece; two markers of one colour as far apart as the layout puts them both stay, and so do two colours.  A thin
+    piece (semi-minor under min_semi_minor_px) is dropped only within thin_piece_scale (2) of the larger's ellipse:
+    a 1 px sliver of its colour 1.5 radii from a disc goes, one 2.5 radii away stays (where a far flat marker beside
+    a round ghost lies), though same_color_scale would take it."""
     import cv2
 
     from vision.detector import MarkerDetection, _blob_ellipses, _pieces_of_one_marker
 
-    def pieces(blobs, *, colors):
+    def pieces(blobs, *, colors, thin_scale=2.0):
         """Which of the detections (by index) with these blobs and colours the rule drops."""
         found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=0.5) for c in colors]
         ellipses = _blob_ellipses(found, blobs={id(d): b for d, b in zip(found, blobs)})
-        out = _pieces_of_one_marker(found, ellipses=ellipses, scale=3.0, min_semi_minor_px=2.0)
+        out = _pieces_of_one_marker(found, ellipses=ellipses, scale=3.0, min_semi_minor_px=2.0, thin_scale=thin_scale)
         return {k for k, d in enumerate(found) if id(d) in out}
 
     disc = np.zeros((200, 320), np.uint8)
@@ -933,6 +937,14 @@ def test_pieces_of_one_marker_are_one_detection():
     far = [_ellipse_blob(centre=(60, 100), axes=(20, 20), canvas=(200, 400)),
            _ellipse_blob(centre=(220, 100), axes=(20, 20), canvas=(200, 400))]
     assert pieces(far, colors=("blue", "blue")) == set()
+    for centre_x, dropped in ((130, True), (150, False)):   # the disc's centre at x = 100, radius 20 px
+        canvas = np.zeros((200, 320), np.uint8)
+        canvas[99, centre_x - 6:centre_x + 7] = 1     # a 13 x 1 px sliver: moment semi-minor 0.6 px
+        sliver = (centre_x - 6, 99, canvas[99:100, centre_x - 6:centre_x + 7].copy())
+        blobs = [_ellipse_blob(centre=(100, 100), axes=(20, 20), canvas=(200, 320)), sliver]
+        assert pieces(blobs, colors=("blue", "blue")) == ({1} if dropped else set())
+        assert pieces(blobs, colors=("blue", "blue"), thin_scale=3.0) == {1}
+        assert pieces(blobs, colors=("blue", "green")) == set()
 
 
 def _outline_spread(mask: np.ndarray) -> float:

@@ -443,6 +443,12 @@ class OverlapParams:
     min_semi_minor_px: float = 2.0  # px, 0-: blobs thinner than this (moment semi-minor) take no part
     same_color_scale: float = 3.0   # 1- (dimensionless): a smaller detection of one colour inside a larger one's
                                     # moment ellipse scaled by this is a piece of that marker (inf: every one)
+    thin_piece_scale: float = 2.0   # 0- (dimensionless): ... and one thinner than min_semi_minor_px (its shape
+                                    # unresolved: its centre alone) within this scale of a larger resolved one of its
+                                    # colour (0: none).  Generator sets 0-17: the thin pieces dropped within 2 lay
+                                    # 0.8-1.6 radii from a marker of their colour (paper sets 9 false detections,
+                                    # approach sets 6); at 2.3-2.8 radii of a round false detection (a ghost, a
+                                    # low-exposure blob) lay 3 true far markers, which 3 would have dropped
 
 
 @dataclass(frozen=True)
@@ -1719,7 +1725,7 @@ class MarkerDetector:
                 count("overlap")
             found = [d for d in found if id(d) not in overlapping]
             pieces = _pieces_of_one_marker(found, ellipses=ellipses, scale=op.same_color_scale,
-                                           min_semi_minor_px=op.min_semi_minor_px)
+                                           min_semi_minor_px=op.min_semi_minor_px, thin_scale=op.thin_piece_scale)
             for _ in pieces:
                 count("piece")
             found = [d for d in found if id(d) not in pieces]
@@ -2003,13 +2009,16 @@ def _overlapping(found: list[MarkerDetection], *, ellipses: dict[int, tuple], sc
 
 
 def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, tuple], scale: float,
-                          min_semi_minor_px: float) -> set[int]:
+                          min_semi_minor_px: float, thin_scale: float) -> set[int]:
     """ids of the detections in ``found`` that are pieces of a larger detection of their colour
     (:attr:`OverlapParams.same_color_scale`): going down by blob size, one whose centre lies inside the moment
     ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece; detections with a moment
-    semi-minor axis under ``min_semi_minor_px`` take no part.  ``ellipses``: :func:`_blob_ellipses` of ``found``."""
+    semi-minor axis under ``min_semi_minor_px`` are pieces only as far as ``thin_scale`` of it
+    (:attr:`OverlapParams.thin_piece_scale`), and never the larger one.  ``ellipses``: :func:`_blob_ellipses` of
+    ``found``."""
     resolved = sorted((d for d in found if ellipses[id(d)][3] >= min_semi_minor_px),
                       key=lambda d: -ellipses[id(d)][5])
+    thin = [d for d in found if ellipses[id(d)][3] < min_semi_minor_px]
     out: set[int] = set()
     for i, d in enumerate(resolved):
         if id(d) in out:
@@ -2017,6 +2026,10 @@ def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, t
         for o in resolved[i + 1:]:
             if o.color == d.color and id(o) not in out and _inside_ellipse(ellipses[id(o)], ellipses[id(d)],
                                                                              scale=scale):
+                out.add(id(o))
+        for o in thin:
+            if (o.color == d.color and id(o) not in out and ellipses[id(o)][5] < ellipses[id(d)][5]
+                    and _inside_ellipse(ellipses[id(o)], ellipses[id(d)], scale=thin_scale)):
                 out.add(id(o))
     return out
 
