@@ -415,8 +415,9 @@ class OverlapParams:
     c lies outside (a + b) E; B's centre inside ``scale`` a E then needs b < (scale - 1) a.  With ``scale`` 1.5,
     a pair of true markers could only be dropped where one is under half the other's size and nearly touching it.
     What it drops: a ghost or occluder blob grown over a marker of another colour, and a second blob on one marker.
-    Blobs under ``min_semi_minor_px`` take no part: a rasterised blob 1-3 px thick has a moment ellipse that does
-    not resolve its shape, and on grazing views (0.7 m high on the rollout, or 40 m high with the markers 300 m
+    Blobs under ``min_semi_minor_px`` take no part in the overlap test (and in the pieces below only as the
+    smaller one, within ``thin_piece_scale``): a rasterised blob 1-3 px thick has a moment ellipse that does not
+    resolve its shape, and on grazing views (0.7 m high on the rollout, or 40 m high with the markers 300 m
     ahead) two neighbouring markers are thin collinear lines whose ellipses hold each other's centres.  Checked on
     the default camera (``test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach``): no pair of
     neighbours of the default and the shipped layouts, from 0.7-40 m high and 5-300 m ahead at any pitch, yaw and
