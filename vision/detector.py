@@ -1501,19 +1501,16 @@ class MarkerDetector:
             # a darker surround divides the same sensor noise by less: the feature's noise there is larger
             ring_divisor = (max(cv2.mean(divisor[RY0:RY1, RX0:RX1], mask=ring)[0], 1.0) if has_ring
                             else typical_divisor)
-
-            def noise_floor(k: float) -> float:
-                return max(k * chroma_noise * max(typical_divisor / ring_divisor, 1.0),
-                           bp.min_raw_contrast_dn * (k / bp.contrast_noise_k) * self.params.features.ref_level
-                           / ring_divisor)
-
-            noise_contrast = noise_floor(noise_k)
+            # both noise terms scale with the number of sigmas asked for: the raw floor is contrast_noise_k's
+            noise_per_sigma = max(chroma_noise * max(typical_divisor / ring_divisor, 1.0),
+                                  bp.min_raw_contrast_dn / bp.contrast_noise_k * self.params.features.ref_level
+                                  / ring_divisor)
             ep = bp.elliptical
-            if (bp.min_sat_contrast <= contrast < noise_contrast and area >= ep.min_area_px
+            if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and area >= ep.min_area_px
                     and ep.contrast_noise_k < noise_k
                     and outline_radius_spread(cnt, ellipse=ell, origin=(bx, by)) <= ep.max_radius_spread):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
-                noise_contrast = noise_floor(noise_k)
+            noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
             if contrast < max(bp.min_sat_contrast, noise_contrast):
                 # under the fixed floor but above the noise: a large elliptical blob that absorbs light still passes
