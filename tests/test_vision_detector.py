@@ -1038,24 +1038,75 @@ def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def test_red_ghost_whose_ring_reaches_into_sunlight_is_light_not_paint():
+@pytest.mark.parametrize("growth, test_off, reason", [
+    (False, "max_min_lift_over_ring_median_dn", "lift"),
+    (True, "grown_lift_median_dn", "grown_light"),
+])
+def test_red_ghost_whose_ring_reaches_into_sunlight_is_light_not_paint(growth, test_off, reason):
     """A red ghost over a shadow's edge: the sunlit quarter of its ring lifts the ring's mean and its upper
     quartile above the ghost's min channel, so the mean lift and the q75 test let it through; its median min
-    channel still stands 4-5 above the ring's median (BlobParams.max_min_lift_over_ring_median_dn): no marker.
-    The paint disc in its place is found.  Growth is off: the calibrated mask's blob is what these tests judge
-    (a grown blob passes HysteresisParams' darkening test instead)."""
+    channel still stands 4-5 above the ring's median.  With growth off the calibrated mask's blob is judged
+    (BlobParams.max_min_lift_over_ring_median_dn); with growth on the loose mask takes in the ghost's halo and the
+    grown blob passes HysteresisParams' darkening test, but it is light with no darker part that passes as paint
+    (BlobParams.grown_lift_median_dn).  Either way no marker, with ``test_off`` a red detection; the paint disc in
+    its place is found."""
     import dataclasses
 
     from vision.detector import DetectorParams, HysteresisParams, MarkerDetector
-    params = dataclasses.replace(DetectorParams(), hysteresis=HysteresisParams(enabled=False))
+    params = DetectorParams() if growth else dataclasses.replace(DetectorParams(),
+                                                                 hysteresis=HysteresisParams(enabled=False))
     without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
-        params.blob, max_min_lift_over_ring_median_dn=math.inf)))
+        params.blob, **{test_off: math.inf})))
     detector = MarkerDetector(params=params)
     for seed in range(3):
         ghost = _red_ghost_on_a_shadow_edge(seed=seed, paint=False)
         assert [d.color for d in without.detect(ghost)] == ["red"]
         dets, rejected = detector.detect_with_rejections(ghost)
-        assert dets == [] and rejected.get("lift") == 1, (dets, rejected)
+        assert dets == [] and rejected.get(reason) == 1, (dets, rejected)
         paint = detector.detect(_red_ghost_on_a_shadow_edge(seed=seed, paint=True))
         assert [d.color for d in paint] == ["red"]
         assert math.hypot(paint[0].u_px - 320.0, paint[0].v_px - 240.0) < 0.3
+
+
+def _red_paint_on_a_pink_ghost(*, seed: int, paint: bool, offset_px: float) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN), a red paint disc of 24 px at (330, 250) (4x4 supersampled coverage) if
+    ``paint``, and over it a soft pink lens ghost of 40 px (the generator's logistic profile, adding (90, 45, 40)
+    DN at its centre) centred ``offset_px`` up and to the left of the disc's centre along the diagonal."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    if paint:
+        cov = _disc_coverage((330.0, 250.0), 24.0)
+        img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+    c = offset_px / math.sqrt(2.0)
+    d = np.hypot(xx - (330.0 - c), yy - (250.0 - c))
+    img += (1.0 / (1.0 + np.exp(np.minimum((d - 40.0) / (0.12 * 40.0), 50.0))))[..., None] * np.array(
+        [90.0, 45.0, 40.0], np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_marker_merged_with_a_pink_ghost_in_a_grown_blob_is_its_darker_part():
+    """A red marker under a pink ghost's flank: the loose mask grows the marker into the ghost, and the merged
+    blob passes every test, centred between the two.  Its median min channel stands above its ring's
+    (BlobParams.grown_lift_median_dn): it stands only as its darker min-channel class, the paint, which is found
+    where the marker is and at its size.  (The ghost alone fails the contrast test, with or without it.)"""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
+        params.blob, grown_lift_median_dn=math.inf)))
+    detector = MarkerDetector(params=params)
+    for seed in range(3):
+        for offset_px in (25.0, 35.0):
+            img = _red_paint_on_a_pink_ghost(seed=seed, paint=True, offset_px=offset_px)
+            merged = without.detect(img)
+            # measured: the merged blob 14-20 px off the marker, semi-major 44-50 px
+            assert [d.color for d in merged] == ["red"]
+            assert math.hypot(merged[0].u_px - 330.0, merged[0].v_px - 250.0) > 10.0 and merged[0].radius_px > 40.0
+            dets = detector.detect(img)
+            # measured: within 0.6 px, semi-major 24.1 px
+            assert [(d.color, d.source) for d in dets] == [("red", "merged")], dets
+            assert math.hypot(dets[0].u_px - 330.0, dets[0].v_px - 250.0) < 1.0
+            assert dets[0].radius_px == pytest.approx(24.0, abs=1.0)
+            assert detector.detect(_red_paint_on_a_pink_ghost(seed=seed, paint=False, offset_px=offset_px)) == []

@@ -277,6 +277,23 @@ class BlobParams:
     lift_median_min_semi_minor_px: float = 6.0  # px (range 0-50): a thinner blob is mostly its blurred edge, whose
                                     # median takes in the ring's level (an approach marker merged with a ghost, 4 px
                                     # thick after the blur, stood 5.5 above)
+    grown_lift_median_dn: float = 3.0  # min(R, G, B) levels (0-50; inf: off): a grown blob of lift_test_colors
+                                    # with an interior (semi-minor at least grown_lift_min_semi_minor_px) whose
+                                    # median min channel stands more than this above its ring's median is light
+                                    # added over the surface (a lens ghost's halo, which the loose mask takes in
+                                    # whole), with or without paint under it: it stands only as the best part of
+                                    # its darker min-channel class (grown_lift_core_separation_dn), the paint, and
+                                    # without one it is dropped with the calibrated-mask blobs inside it.  Paper
+                                    # sets 0-14: 7 false detections fewer, 2 markers more, 2 markers' centres
+                                    # 13-23 px -> 0.8-4.9 px off (merged with a ghost), none lost
+    grown_lift_min_semi_minor_px: float = 8.0  # px (range 0-50): lift_median_min_semi_minor_px's interior, and 2
+                                    # px more for the loose mask's outline, further out in the blurred edge (a
+                                    # red marker's 14 %-visible sliver beside a dark occluder, 6.9 px thick and 10
+                                    # above its ring's median there, stays)
+    grown_lift_core_separation_dn: float = 20.0  # min-channel levels (0-255): the darker Otsu class at least this
+                                    # far below the lighter for it to be tested as the paint under the light (a
+                                    # red marker under a pink ghost: 39-45 apart; a plain ghost's part fails the
+                                    # contrast test against the ghost around it)
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
     elliptical: EllipticalOutlineParams = EllipticalOutlineParams()   # fewer noise sigmas for large blobs
@@ -1416,6 +1433,7 @@ class MarkerDetector:
         found: list[MarkerDetection] = []
         blobs: dict[int, tuple[int, int, np.ndarray]] = {}   # id(detection): its blob (x, y, pixels), region coords
         last_blob: tuple[int, int, np.ndarray] | None = None  # the blob the latest ``test`` call filled
+        grown_light = False     # whether the latest ``test`` call passed a grown blob of light (grown_lift_median_dn)
 
         def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -1435,8 +1453,8 @@ class MarkerDetector:
             if bw * bh < bp.min_area_px:
                 return False
             blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
-            nonlocal last_blob
-            last_blob = (bx, by, blob)
+            nonlocal last_blob, grown_light
+            last_blob, grown_light = (bx, by, blob), False
             if bw * bh > max_area and cv2.countNonZero(blob) > max_area:   # a sky or grass blob: no moments
                 reject("area")
                 return False
@@ -1549,6 +1567,9 @@ class MarkerDetector:
                 if -darkening > bp.max_min_lift_dn:
                     reject("lift")
                     return False
+                if grown and color in bp.lift_test_colors and has_ring and b >= bp.grown_lift_min_semi_minor_px:
+                    grown_light = (float(np.median(mc[inner > 0])) - float(np.median(mc[ring > 0]))
+                                   > bp.grown_lift_median_dn)
                 if not grown and color in bp.lift_test_colors and has_ring:
                     inner_median, ring_mc = float(np.median(mc[inner > 0])), mc[ring > 0]
                     if (inner_median - float(np.percentile(ring_mc, 75)) > bp.max_min_lift_over_ring_q75_dn
@@ -1655,6 +1676,19 @@ class MarkerDetector:
             if part is not None:
                 found[-1] = part
 
+        def darker_part(color: str) -> bool:
+            """Replace the detection just found, a grown blob of light added over the surface
+            (BlobParams.grown_lift_median_dn), by the best passing part of its darker min-channel class, the paint
+            under the light; False (``found`` left as it was) where there is none."""
+            bx, by, blob = blobs[id(found[-1])]
+            plane = min_channel(img[by:by + blob.shape[0], bx:bx + blob.shape[1]])
+            core = _class_core(plane, blob=blob, upper=False, min_separation_dn=bp.grown_lift_core_separation_dn)
+            part = None if core is None else best_part(core, box=(bx, by), color=color, source="merged",
+                                                       reject=count)
+            if part is not None:
+                found[-1] = part
+            return part is not None
+
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
             clipped = None
@@ -1701,7 +1735,12 @@ class MarkerDetector:
                 for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
                     if test(cnt, mask=grown, origin=origin, color=color,
                             reject=lambda why: count("grown_" + why), grown=True):
+                        light = grown_light
                         unmerge(color, count)
+                        if light and found[-1].source != "merged" and not darker_part(color):
+                            found.pop()
+                            count("grown_light")
+                        # either way its calibrated blobs are not tested again: light without paint holds none
                         cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED,
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
