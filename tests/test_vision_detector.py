@@ -1110,3 +1110,38 @@ def test_marker_merged_with_a_pink_ghost_in_a_grown_blob_is_its_darker_part():
             assert math.hypot(dets[0].u_px - 330.0, dets[0].v_px - 250.0) < 1.0
             assert dets[0].radius_px == pytest.approx(24.0, abs=1.0)
             assert detector.detect(_red_paint_on_a_pink_ghost(seed=seed, paint=False, offset_px=offset_px)) == []
+
+
+def _red_disc_at_the_floor(*, seed: int, paint: bool) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN) with, at (320, 240) and 26 px, either a soft lens ghost of pure red light
+    (the generator's logistic profile, adding 54 DN of red only, so no channel's level drops or rises but red's)
+    or a faded red paint disc (122, 102, 99) DN (4x4 supersampled coverage): both barely over the contrast floor."""
+    if not paint:
+        return _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(54.0, 0.0, 0.0))
+    rng = np.random.default_rng(seed)
+    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    cov = _disc_coverage((320.0, 240.0), 26.0)[..., None]
+    img = img * (1.0 - cov) + np.array([122.0, 102.0, 99.0], np.float32) * cov
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_red_blob_barely_over_the_contrast_floor_must_absorb():
+    """Two red discs whose ring contrast lies within BlobParams.faint_margin of the floor (seeds 0-1 measured 21.9-22.0
+    and 20.1-20.2 of 20): a ghost of red light, whose min channel stands at its ring's level, and faded paint, whose
+    min channel lies 20 below.  Where the chroma barely passes, paint must show that it absorbs
+    (faint_min_absorbed_dn): the ghost is light with no darker part, no marker; the paint is found.  With the
+    margin 0 (off) both are red detections."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(params.blob, faint_margin=0.0)))
+    detector = MarkerDetector(params=params)
+    for seed in range(3):
+        ghost, paint = (_red_disc_at_the_floor(seed=seed, paint=p) for p in (False, True))
+        assert [d.color for d in without.detect(ghost)] == ["red"]
+        dets, rejected = detector.detect_with_rejections(ghost)
+        assert dets == [] and rejected.get("light") == 1, (dets, rejected)
+        for found in (detector.detect(paint), without.detect(paint)):
+            assert [d.color for d in found] == ["red"]
+            assert math.hypot(found[0].u_px - 320.0, found[0].v_px - 240.0) < 0.3

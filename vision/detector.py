@@ -294,6 +294,16 @@ class BlobParams:
                                     # far below the lighter for it to be tested as the paint under the light (a
                                     # red marker under a pink ghost: 39-45 apart; a plain ghost's part fails the
                                     # contrast test against the ghost around it)
+    faint_margin: float = 3.0       # chroma feature levels (0-255; 0: off): a blob of lift_test_colors with an
+                                    # interior (semi-minor at least lift_median_min_semi_minor_px), grown or not,
+                                    # whose ring contrast lies less than this above the contrast floor it passed ...
+    faint_min_absorbed_dn: float = 4.0  # min(R, G, B) levels (0-255): ... and whose median min channel lies less
+                                    # than this below its ring's median is light, as grown_lift_median_dn's blobs
+                                    # are: it stands only as its darker min-channel class's best part.  Where its
+                                    # chroma barely passes, paint must show that it absorbs (LowContrastParams'
+                                    # 4 levels).  Generator sets 0-14: the red false detections of 6 px semi-minor
+                                    # and up within 3 of the floor absorbed -1 to 0.5 (lens ghosts), the red
+                                    # markers found there 7 and more
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
     elliptical: EllipticalOutlineParams = EllipticalOutlineParams()   # fewer noise sigmas for large blobs
@@ -1433,7 +1443,8 @@ class MarkerDetector:
         found: list[MarkerDetection] = []
         blobs: dict[int, tuple[int, int, np.ndarray]] = {}   # id(detection): its blob (x, y, pixels), region coords
         last_blob: tuple[int, int, np.ndarray] | None = None  # the blob the latest ``test`` call filled
-        grown_light = False     # whether the latest ``test`` call passed a grown blob of light (grown_lift_median_dn)
+        light = False           # whether the latest ``test`` call passed a blob of light over the surface
+                                # (BlobParams.grown_lift_median_dn, faint_margin): it stands only as its darker part
 
         def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -1453,8 +1464,8 @@ class MarkerDetector:
             if bw * bh < bp.min_area_px:
                 return False
             blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=origin)
-            nonlocal last_blob, grown_light
-            last_blob, grown_light = (bx, by, blob), False
+            nonlocal last_blob, light
+            last_blob, light = (bx, by, blob), False
             if bw * bh > max_area and cv2.countNonZero(blob) > max_area:   # a sky or grass blob: no moments
                 reject("area")
                 return False
@@ -1530,7 +1541,8 @@ class MarkerDetector:
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
-            if contrast < max(bp.min_sat_contrast, noise_contrast):
+            contrast_floor = max(bp.min_sat_contrast, noise_contrast)
+            if contrast < contrast_floor:
                 # under the fixed floor but above the noise: a large elliptical blob that absorbs light still passes
                 lc = bp.low_contrast
                 if not (color in lc.colors and (grown or not lc.grown_only)
@@ -1568,8 +1580,8 @@ class MarkerDetector:
                     reject("lift")
                     return False
                 if grown and color in bp.lift_test_colors and has_ring and b >= bp.grown_lift_min_semi_minor_px:
-                    grown_light = (float(np.median(mc[inner > 0])) - float(np.median(mc[ring > 0]))
-                                   > bp.grown_lift_median_dn)
+                    light = (float(np.median(mc[inner > 0])) - float(np.median(mc[ring > 0]))
+                             > bp.grown_lift_median_dn)
                 if not grown and color in bp.lift_test_colors and has_ring:
                     inner_median, ring_mc = float(np.median(mc[inner > 0])), mc[ring > 0]
                     if (inner_median - float(np.percentile(ring_mc, 75)) > bp.max_min_lift_over_ring_q75_dn
@@ -1577,6 +1589,10 @@ class MarkerDetector:
                                 and inner_median - float(np.median(ring_mc)) > bp.max_min_lift_over_ring_median_dn)):
                         reject("lift")
                         return False
+                if (not light and color in bp.lift_test_colors and has_ring
+                        and b >= bp.lift_median_min_semi_minor_px and contrast < contrast_floor + bp.faint_margin):
+                    light = (float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
+                             < bp.faint_min_absorbed_dn)
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = min(max(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0), 1.0)
             if bp.coverage_weighted_centre:
@@ -1595,7 +1611,12 @@ class MarkerDetector:
             level of its own chroma are tested instead (:class:`SplitParams`)."""
             why: list[str] = []
             if test(cnt, mask=mask, origin=origin, color=color, reject=lambda w: why.append(w)):
+                was_light = light
                 unmerge(color, reject)
+                if was_light and found[-1].source != "merged" and not darker_part(color):
+                    found.pop()
+                    reject("light")
+                    return False
                 return True
             if why:
                 reject(why[0])
@@ -1677,9 +1698,9 @@ class MarkerDetector:
                 found[-1] = part
 
         def darker_part(color: str) -> bool:
-            """Replace the detection just found, a grown blob of light added over the surface
-            (BlobParams.grown_lift_median_dn), by the best passing part of its darker min-channel class, the paint
-            under the light; False (``found`` left as it was) where there is none."""
+            """Replace the detection just found, a blob of light added over the surface (BlobParams.grown_lift_median_dn,
+            faint_margin), by the best passing part of its darker min-channel class, the paint under the light; False
+            (``found`` left as it was) where there is none."""
             bx, by, blob = blobs[id(found[-1])]
             plane = min_channel(img[by:by + blob.shape[0], bx:bx + blob.shape[1]])
             core = _class_core(plane, blob=blob, upper=False, min_separation_dn=bp.grown_lift_core_separation_dn)
@@ -1735,9 +1756,9 @@ class MarkerDetector:
                 for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
                     if test(cnt, mask=grown, origin=origin, color=color,
                             reject=lambda why: count("grown_" + why), grown=True):
-                        light = grown_light
+                        was_light = light
                         unmerge(color, count)
-                        if light and found[-1].source != "merged" and not darker_part(color):
+                        if was_light and found[-1].source != "merged" and not darker_part(color):
                             found.pop()
                             count("grown_light")
                         # either way its calibrated blobs are not tested again: light without paint holds none
