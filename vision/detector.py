@@ -1640,15 +1640,18 @@ class MarkerDetector:
                       reject) -> MarkerDetection | None:
             """The best-scoring passing part of a blob (its box at ``box`` = (x, y), region coordinates) among the
             outer contours of ``core`` (0/1, the blob's pixels of one class: :func:`_class_core`) that is large and
-            strong enough (SplitParams), a detection of ``source`` ("split" or "merged"), or None; ``found`` is left
-            as it was.  Its rejections are counted as "<source>_<test>"."""
+            strong enough (SplitParams) and not light itself (BlobParams.grown_lift_median_dn, faint_margin), a
+            detection of ``source`` ("split" or "merged"), or None; ``found`` is left as it was.  Its rejections
+            are counted as "<source>_<test>"."""
             prefix = source + "_"
             bx, by = box
             before = len(found)
             for part in cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(bx, by))[0]:
                 if len(part) >= 3:
-                    test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject(prefix + w),
-                         source=source)
+                    if (test(part, mask=core, origin=(bx, by), color=color, reject=lambda w: reject(prefix + w),
+                             source=source) and light):
+                        found.pop()                  # a part that is light itself is no paint either
+                        reject(prefix + "light")
             parts = [d for d in found[before:] if d.radius_px >= spp.min_semi_major_px and d.score >= spp.min_score]
             for _ in range(len(found) - before - len(parts)):
                 reject(prefix + "weak_part")
@@ -1698,9 +1701,9 @@ class MarkerDetector:
                 found[-1] = part
 
         def darker_part(color: str) -> bool:
-            """Replace the detection just found, a blob of light added over the surface (BlobParams.grown_lift_median_dn,
-            faint_margin), by the best passing part of its darker min-channel class, the paint under the light; False
-            (``found`` left as it was) where there is none."""
+            """Replace the detection just found, a blob of light added over the surface
+            (BlobParams.grown_lift_median_dn, faint_margin), by the best passing part of its darker min-channel
+            class, the paint under the light; False (``found`` left as it was) where there is none."""
             bx, by, blob = blobs[id(found[-1])]
             plane = min_channel(img[by:by + blob.shape[0], bx:bx + blob.shape[1]])
             core = _class_core(plane, blob=blob, upper=False, min_separation_dn=bp.grown_lift_core_separation_dn)
