@@ -623,9 +623,10 @@ def test_red_ghost_that_lifts_every_channel_is_light_not_paint():
 
     from vision.detector import DetectorParams, MarkerDetector
     with_lift = MarkerDetector()
+    # off: the lift tests, and the faint and pale tests, which catch it as well
     without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
         DetectorParams().blob, max_min_lift_dn=math.inf, max_min_lift_over_ring_q75_dn=math.inf,
-        max_min_lift_over_ring_median_dn=math.inf)))
+        max_min_lift_over_ring_median_dn=math.inf, faint_margin=0.0, pale_margin=0.0)))
     for seed in range(3):
         ghost = _red_ghost_or_paint(seed=seed, paint=False)
         # measured: without the test one red detection of semi-major 27.1 px; with it, rejected as "lift"
@@ -645,8 +646,9 @@ def test_red_ghost_that_lifts_the_darkest_channel_a_little_is_light_not_paint():
 
     from vision.detector import DetectorParams, MarkerDetector
     params = DetectorParams()
+    # the faint and pale tests off too: they catch it as well
     mean_only = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
-        params.blob, max_min_lift_over_ring_q75_dn=math.inf)))
+        params.blob, max_min_lift_over_ring_q75_dn=math.inf, faint_margin=0.0, pale_margin=0.0)))
     for seed in range(3):
         ghost = _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(80.0, 5.0, 4.0))
         assert [d.color for d in mean_only.detect(ghost)] == ["red"]     # the mean lift alone lets it through
@@ -1055,8 +1057,9 @@ def test_red_ghost_whose_ring_reaches_into_sunlight_is_light_not_paint(growth, t
     from vision.detector import DetectorParams, HysteresisParams, MarkerDetector
     params = DetectorParams() if growth else dataclasses.replace(DetectorParams(),
                                                                  hysteresis=HysteresisParams(enabled=False))
+    # the faint and pale tests off too: they catch it as well
     without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(
-        params.blob, **{test_off: math.inf})))
+        params.blob, faint_margin=0.0, pale_margin=0.0, **{test_off: math.inf})))
     detector = MarkerDetector(params=params)
     for seed in range(3):
         ghost = _red_ghost_on_a_shadow_edge(seed=seed, paint=False)
@@ -1112,12 +1115,12 @@ def test_marker_merged_with_a_pink_ghost_in_a_grown_blob_is_its_darker_part():
             assert detector.detect(_red_paint_on_a_pink_ghost(seed=seed, paint=False, offset_px=offset_px)) == []
 
 
-def _red_disc_at_the_floor(*, seed: int, paint: bool) -> np.ndarray:
+def _red_disc_at_the_floor(*, seed: int, paint: bool, ghost_red_dn: float = 54.0) -> np.ndarray:
     """A gray floor (120 DN, noise 2 DN) with, at (320, 240) and 26 px, either a soft lens ghost of pure red light
-    (the generator's logistic profile, adding 54 DN of red only, so no channel's level drops or rises but red's)
-    or a faded red paint disc (122, 102, 99) DN (4x4 supersampled coverage): both barely over the contrast floor."""
+    (the generator's logistic profile, adding ``ghost_red_dn`` of red only, so no channel's level drops or rises but
+    red's) or a faded red paint disc (122, 102, 99) DN (4x4 supersampled coverage): both near the contrast floor."""
     if not paint:
-        return _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(54.0, 0.0, 0.0))
+        return _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(ghost_red_dn, 0.0, 0.0))
     rng = np.random.default_rng(seed)
     img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
     cov = _disc_coverage((320.0, 240.0), 26.0)[..., None]
@@ -1125,23 +1128,31 @@ def _red_disc_at_the_floor(*, seed: int, paint: bool) -> np.ndarray:
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def test_red_blob_barely_over_the_contrast_floor_must_absorb():
-    """Two red discs whose ring contrast lies within BlobParams.faint_margin of the floor (seeds 0-1 measured 21.9-22.0
-    and 20.1-20.2 of 20): a ghost of red light, whose min channel stands at its ring's level, and faded paint, whose
-    min channel lies 20 below.  Where the chroma barely passes, paint must show that it absorbs
-    (faint_min_absorbed_dn): the ghost is light with no darker part, no marker; the paint is found.  With the
-    margin 0 (off) both are red detections."""
+def test_red_blob_near_the_contrast_floor_must_absorb():
+    """Red discs whose ring contrast lies near the floor (20): ghosts of red light, whose min channel stands at its
+    ring's level (seeds 0-1 measured contrasts 21.9-22.0 and 24.7), and faded paint, whose min channel lies 20 below
+    (contrast 20.1-20.2).  Where the chroma barely passes (within BlobParams.faint_margin) paint must absorb
+    faint_min_absorbed_dn; within pale_margin it must absorb at all (pale_min_absorbed_dn).  The ghosts are light
+    with no darker part, no marker; with both margins 0 (off) they are red detections, with pale_margin 0 only the
+    weaker one is caught.  The paint is found either way."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
     params = DetectorParams()
-    without = MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(params.blob, faint_margin=0.0)))
-    detector = MarkerDetector(params=params)
+
+    def with_margins(**margins) -> MarkerDetector:
+        return MarkerDetector(params=dataclasses.replace(params, blob=dataclasses.replace(params.blob, **margins)))
+
+    off, faint_only, detector = with_margins(faint_margin=0.0, pale_margin=0.0), with_margins(pale_margin=0.0), \
+        MarkerDetector(params=params)
     for seed in range(3):
-        ghost, paint = (_red_disc_at_the_floor(seed=seed, paint=p) for p in (False, True))
-        assert [d.color for d in without.detect(ghost)] == ["red"]
-        dets, rejected = detector.detect_with_rejections(ghost)
-        assert dets == [] and rejected.get("light") == 1, (dets, rejected)
-        for found in (detector.detect(paint), without.detect(paint)):
+        weak, strong = (_red_disc_at_the_floor(seed=seed, paint=False, ghost_red_dn=g) for g in (54.0, 60.0))
+        for ghost in (weak, strong):
+            assert [d.color for d in off.detect(ghost)] == ["red"]
+            dets, rejected = detector.detect_with_rejections(ghost)
+            assert dets == [] and rejected.get("light") == 1, (dets, rejected)
+        assert faint_only.detect(weak) == [] and [d.color for d in faint_only.detect(strong)] == ["red"]
+        paint = _red_disc_at_the_floor(seed=seed, paint=True)
+        for found in (detector.detect(paint), off.detect(paint)):
             assert [d.color for d in found] == ["red"]
             assert math.hypot(found[0].u_px - 320.0, found[0].v_px - 240.0) < 0.3

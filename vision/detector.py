@@ -304,6 +304,14 @@ class BlobParams:
                                     # 4 levels).  Generator sets 0-14: the red false detections of 6 px semi-minor
                                     # and up within 3 of the floor absorbed -1 to 0.5 (lens ghosts), the red
                                     # markers found there 7 and more
+    pale_margin: float = 15.0       # chroma feature levels (0-255; 0: off): ... and one within this of the floor,
+                                    # with a semi-minor of at least pale_min_semi_minor_px, ...
+    pale_min_absorbed_dn: float = 1.0  # min(R, G, B) levels: ... that does not absorb even this much is light too.
+                                    # Paper sets 0-14: 8 of the 16 red false detections of 6 px semi-minor and up
+                                    # left by the faint test absorbed nothing (-3 to 0) within 15 of the floor
+    pale_min_semi_minor_px: float = 9.0  # px (range 0-50): motion-blurred approach markers 7-9 px thick barely
+                                    # absorb in their median (one at 7.4 px, 0 levels, on the sets 0-14); the paper
+                                    # sets' ghosts there were 9 px and up
     low_contrast: LowContrastParams = LowContrastParams()   # the band under min_sat_contrast that large,
                                     # absorbing blobs may still pass
     elliptical: EllipticalOutlineParams = EllipticalOutlineParams()   # fewer noise sigmas for large blobs
@@ -1589,10 +1597,11 @@ class MarkerDetector:
                                 and inner_median - float(np.median(ring_mc)) > bp.max_min_lift_over_ring_median_dn)):
                         reject("lift")
                         return False
-                if (not light and color in bp.lift_test_colors and has_ring
-                        and b >= bp.lift_median_min_semi_minor_px and contrast < contrast_floor + bp.faint_margin):
-                    light = (float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
-                             < bp.faint_min_absorbed_dn)
+                if (not light and color in bp.lift_test_colors and has_ring and b >= bp.lift_median_min_semi_minor_px
+                        and contrast < contrast_floor + max(bp.faint_margin, bp.pale_margin)):
+                    absorbed = float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
+                    light = ((contrast < contrast_floor + bp.faint_margin and absorbed < bp.faint_min_absorbed_dn)
+                             or (b >= bp.pale_min_semi_minor_px and absorbed < bp.pale_min_absorbed_dn))
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = min(max(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0), 1.0)
             if bp.coverage_weighted_centre:
