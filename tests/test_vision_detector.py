@@ -597,21 +597,26 @@ def test_shadowed_marker_whose_lit_side_clips_is_not_split_by_its_min_channel():
     assert math.hypot(split[0].u_px - 352.0, split[0].v_px - 250.0) > 5.0
 
 
-def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0,
-                        ghost_rgb=(80.0, 14.0, 9.0)) -> np.ndarray:
-    """A gray floor (120 DN, noise 2 DN) with either a soft additive red lens ghost (the generator's logistic
-    disc profile, edge 0.12 of its radius, adding ``ghost_rgb`` DN at its centre) or a red paint disc (4x4
-    supersampled coverage) of the same size at the same place."""
-    rng = np.random.default_rng(seed)
+def _logistic_ghost(centre: tuple[float, float], radius_px: float) -> np.ndarray:
+    """(480, 640) float32: the generator's soft lens-ghost disc profile around ``centre`` (pixels), 1 inside, a
+    logistic edge 0.12 of ``radius_px`` wide."""
     yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
+    d = np.hypot(xx - centre[0], yy - centre[1])
+    return 1.0 / (1.0 + np.exp(np.minimum((d - radius_px) / (0.12 * radius_px), 50.0)))
+
+
+def _red_ghost_or_paint(*, seed: int, paint: bool, centre=(320.0, 240.0), radius_px=26.0,
+                        ghost_rgb=(80.0, 14.0, 9.0), paint_rgb=(190.0, 45.0, 40.0)) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN) with either a soft additive red lens ghost (:func:`_logistic_ghost`,
+    adding ``ghost_rgb`` DN at its centre) or a paint disc of ``paint_rgb`` (4x4 supersampled coverage) of the same
+    size at the same place."""
+    rng = np.random.default_rng(seed)
     img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
     if paint:
         cov = _disc_coverage(centre, radius_px)
-        img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
+        img = img * (1.0 - cov[..., None]) + np.array(paint_rgb, np.float32) * cov[..., None]
     else:
-        d = np.hypot(xx - centre[0], yy - centre[1])
-        profile = 1.0 / (1.0 + np.exp(np.minimum((d - radius_px) / (0.12 * radius_px), 50.0)))
-        img += profile[..., None] * np.array(ghost_rgb, np.float32)
+        img += _logistic_ghost(centre, radius_px)[..., None] * np.array(ghost_rgb, np.float32)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1028,15 +1033,13 @@ def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
     sunlit (+40 DN), with either a soft red lens ghost of 26 px at (320, 240) (the generator's logistic profile,
     adding (80, 11, 10) DN at its centre) or a red paint disc (4x4 supersampled coverage) in its place."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     lit = _coverage(lambda x, y: x >= 320.0 + 0.7 * 26.0)
     img = np.repeat((100.0 + 40.0 * lit)[..., None] + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32), 3, axis=2)
     if paint:
         cov = _disc_coverage((320.0, 240.0), 26.0)
         img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
     else:
-        profile = 1.0 / (1.0 + np.exp(np.minimum((np.hypot(xx - 320.0, yy - 240.0) - 26.0) / (0.12 * 26.0), 50.0)))
-        img += profile[..., None] * np.array([80.0, 11.0, 10.0], np.float32)
+        img += _logistic_ghost((320.0, 240.0), 26.0)[..., None] * np.array([80.0, 11.0, 10.0], np.float32)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1076,15 +1079,12 @@ def _red_paint_on_a_pink_ghost(*, seed: int, paint: bool, offset_px: float) -> n
     ``paint``, and over it a soft pink lens ghost of 40 px (the generator's logistic profile, adding (90, 45, 40)
     DN at its centre) centred ``offset_px`` up and to the left of the disc's centre along the diagonal."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:480, 0:640].astype(np.float32) + 0.5
     img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
     if paint:
         cov = _disc_coverage((330.0, 250.0), 24.0)
         img = img * (1.0 - cov[..., None]) + np.array([190.0, 45.0, 40.0], np.float32) * cov[..., None]
     c = offset_px / math.sqrt(2.0)
-    d = np.hypot(xx - (330.0 - c), yy - (250.0 - c))
-    img += (1.0 / (1.0 + np.exp(np.minimum((d - 40.0) / (0.12 * 40.0), 50.0))))[..., None] * np.array(
-        [90.0, 45.0, 40.0], np.float32)
+    img += _logistic_ghost((330.0 - c, 250.0 - c), 40.0)[..., None] * np.array([90.0, 45.0, 40.0], np.float32)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1119,13 +1119,8 @@ def _red_disc_at_the_floor(*, seed: int, paint: bool, ghost_red_dn: float = 54.0
     """A gray floor (120 DN, noise 2 DN) with, at (320, 240) and 26 px, either a soft lens ghost of pure red light
     (the generator's logistic profile, adding ``ghost_red_dn`` of red only, so no channel's level drops or rises but
     red's) or a faded red paint disc (122, 102, 99) DN (4x4 supersampled coverage): both near the contrast floor."""
-    if not paint:
-        return _red_ghost_or_paint(seed=seed, paint=False, ghost_rgb=(ghost_red_dn, 0.0, 0.0))
-    rng = np.random.default_rng(seed)
-    img = np.full((480, 640, 3), 120.0, np.float32) + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
-    cov = _disc_coverage((320.0, 240.0), 26.0)[..., None]
-    img = img * (1.0 - cov) + np.array([122.0, 102.0, 99.0], np.float32) * cov
-    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+    return _red_ghost_or_paint(seed=seed, paint=paint, ghost_rgb=(ghost_red_dn, 0.0, 0.0),
+                               paint_rgb=(122.0, 102.0, 99.0))
 
 
 def test_red_blob_near_the_contrast_floor_must_absorb():

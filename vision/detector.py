@@ -1452,7 +1452,8 @@ class MarkerDetector:
         blobs: dict[int, tuple[int, int, np.ndarray]] = {}   # id(detection): its blob (x, y, pixels), region coords
         last_blob: tuple[int, int, np.ndarray] | None = None  # the blob the latest ``test`` call filled
         light = False           # whether the latest ``test`` call passed a blob of light over the surface
-                                # (BlobParams.grown_lift_median_dn, faint_margin): it stands only as its darker part
+                                # (BlobParams.grown_lift_median_dn, faint_margin, pale_margin): only its darker part
+                                # may stand (as_paint)
 
         def count(why: str) -> None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -1587,21 +1588,21 @@ class MarkerDetector:
                 if -darkening > bp.max_min_lift_dn:
                     reject("lift")
                     return False
-                if grown and color in bp.lift_test_colors and has_ring and b >= bp.grown_lift_min_semi_minor_px:
-                    light = (float(np.median(mc[inner > 0])) - float(np.median(mc[ring > 0]))
-                             > bp.grown_lift_median_dn)
-                if not grown and color in bp.lift_test_colors and has_ring:
-                    inner_median, ring_mc = float(np.median(mc[inner > 0])), mc[ring > 0]
-                    if (inner_median - float(np.percentile(ring_mc, 75)) > bp.max_min_lift_over_ring_q75_dn
-                            or (b >= bp.lift_median_min_semi_minor_px
-                                and inner_median - float(np.median(ring_mc)) > bp.max_min_lift_over_ring_median_dn)):
-                        reject("lift")
-                        return False
-                if (not light and color in bp.lift_test_colors and has_ring and b >= bp.lift_median_min_semi_minor_px
-                        and contrast < contrast_floor + max(bp.faint_margin, bp.pale_margin)):
-                    absorbed = float(np.median(mc[ring > 0])) - float(np.median(mc[inner > 0]))
-                    light = ((contrast < contrast_floor + bp.faint_margin and absorbed < bp.faint_min_absorbed_dn)
-                             or (b >= bp.pale_min_semi_minor_px and absorbed < bp.pale_min_absorbed_dn))
+            if color in bp.lift_test_colors and has_ring:
+                # medians of the min channel: the interior against its ring (light lifts it, paint absorbs)
+                inner_median, ring_mc = float(np.median(mc[inner > 0])), mc[ring > 0]
+                lift_dn = inner_median - float(np.median(ring_mc))
+                if grown:
+                    light = b >= bp.grown_lift_min_semi_minor_px and lift_dn > bp.grown_lift_median_dn
+                elif (inner_median - float(np.percentile(ring_mc, 75)) > bp.max_min_lift_over_ring_q75_dn
+                        or (b >= bp.lift_median_min_semi_minor_px and lift_dn > bp.max_min_lift_over_ring_median_dn)):
+                    reject("lift")
+                    return False
+                if not light and b >= bp.lift_median_min_semi_minor_px:
+                    absorbed_dn = -lift_dn       # ring - inner, exactly (IEEE subtraction is antisymmetric)
+                    light = ((contrast < contrast_floor + bp.faint_margin and absorbed_dn < bp.faint_min_absorbed_dn)
+                             or (contrast < contrast_floor + bp.pale_margin and b >= bp.pale_min_semi_minor_px
+                                 and absorbed_dn < bp.pale_min_absorbed_dn))
             shape_score = 1.0 - min(abs(fill - 1.0) / 0.3, 1.0)
             score = min(max(0.5 * shape_score + 0.5 * min(contrast / 120.0, 1.0), 0.0), 1.0)
             if bp.coverage_weighted_centre:
@@ -1620,13 +1621,7 @@ class MarkerDetector:
             level of its own chroma are tested instead (:class:`SplitParams`)."""
             why: list[str] = []
             if test(cnt, mask=mask, origin=origin, color=color, reject=lambda w: why.append(w)):
-                was_light = light
-                unmerge(color, reject)
-                if was_light and found[-1].source != "merged" and not darker_part(color):
-                    found.pop()
-                    reject("light")
-                    return False
-                return True
+                return as_paint(color, reject=reject, dropped="light")
             if why:
                 reject(why[0])
             if not (spp.enabled and why and why[0] in spp.reasons):
@@ -1649,7 +1644,7 @@ class MarkerDetector:
                       reject) -> MarkerDetection | None:
             """The best-scoring passing part of a blob (its box at ``box`` = (x, y), region coordinates) among the
             outer contours of ``core`` (0/1, the blob's pixels of one class: :func:`_class_core`) that is large and
-            strong enough (SplitParams) and not light itself (BlobParams.grown_lift_median_dn, faint_margin), a
+            strong enough (SplitParams) and not light itself (``light``), a
             detection of ``source`` ("split" or "merged"), or None; ``found`` is left as it was.  Its rejections
             are counted as "<source>_<test>"."""
             prefix = source + "_"
@@ -1710,9 +1705,9 @@ class MarkerDetector:
                 found[-1] = part
 
         def darker_part(color: str) -> bool:
-            """Replace the detection just found, a blob of light added over the surface
-            (BlobParams.grown_lift_median_dn, faint_margin), by the best passing part of its darker min-channel
-            class, the paint under the light; False (``found`` left as it was) where there is none."""
+            """Replace the detection just found, a blob of light added over the surface (``light``), by the best
+            passing part of its darker min-channel class, the paint under the light; False (``found`` left as it
+            was) where there is none."""
             bx, by, blob = blobs[id(found[-1])]
             plane = min_channel(img[by:by + blob.shape[0], bx:bx + blob.shape[1]])
             core = _class_core(plane, blob=blob, upper=False, min_separation_dn=bp.grown_lift_core_separation_dn)
@@ -1721,6 +1716,18 @@ class MarkerDetector:
             if part is not None:
                 found[-1] = part
             return part is not None
+
+        def as_paint(color: str, *, reject, dropped: str) -> bool:
+            """The detection ``test`` just passed, as paint: :func:`unmerge`-d, and where ``test`` judged its blob
+            light (``light``) and unmerge kept it whole, replaced by its :func:`darker_part`, or else dropped (a
+            rejection ``dropped``); False where it was dropped."""
+            was_light = light                   # the tests of unmerge's parts overwrite it
+            unmerge(color, reject)
+            if was_light and found[-1].source != "merged" and not darker_part(color):
+                found.pop()
+                reject(dropped)
+                return False
+            return True
 
         clipped = _at_least(val, hp.clipped_val_dn) if hp.enabled and hp.clipped_val_dn <= 255 else None
         if clipped is not None and not cv2.countNonZero(clipped):
@@ -1768,11 +1775,7 @@ class MarkerDetector:
                 for cnt in cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=origin)[0]:
                     if test(cnt, mask=grown, origin=origin, color=color,
                             reject=lambda why: count("grown_" + why), grown=True):
-                        was_light = light
-                        unmerge(color, count)
-                        if was_light and found[-1].source != "merged" and not darker_part(color):
-                            found.pop()
-                            count("grown_light")
+                        as_paint(color, reject=count, dropped="grown_light")
                         # either way its calibrated blobs are not tested again: light without paint holds none
                         cv2.drawContours(accepted, [cnt], -1, 255, thickness=cv2.FILLED,
                                          offset=(-origin[0], -origin[1]))
