@@ -779,35 +779,125 @@ def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not()
         assert with_band.detect(light) == [] and without.detect(light) == []
 
 
+def _glare_and_flare_gains(with_it, without, *, seeds: range) -> tuple[dict, dict, list[tuple]]:
+    """Markers found and false detections of two detectors over paper-geometry glare and lens-flare photographs of
+    ``seeds``, and each detection of ``with_it`` that ``without`` did not make, with its marker (None: no marker of
+    its colour)."""
+    found = {"with": 0, "without": 0}
+    false = {"with": 0, "without": 0}
+    added = []
+    for condition in ("glare", "lens_flare"):
+        for seed in seeds:
+            p = synth_photo(np.random.default_rng(seed), condition=condition, scene="paper")
+            dets = {}
+            for name, det in (("with", with_it), ("without", without)):
+                dets[name] = det.detect(p.image_rgb)
+                s = score_image(dets[name], p.markers)
+                found[name] += sum(s.found)
+                false[name] += s.n_false_positives
+            added += [(d, next((t for t in p.markers if t.color == d.color), None))
+                      for d in dets["with"] if d not in dets["without"]]
+    return found, false, added
+
+
 def test_frame_surround_finds_veiled_markers_next_to_the_ones_found():
     """Under glare and lens flare the search relative to the surround (FrameSurroundParams) adds markers the colour
     masks missed next to those they found, centred on them, and no false detection."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
-    with_it = MarkerDetector()
     without = MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
         DetectorParams().frame_surround, enabled=False)))
-    found = {"with": 0, "without": 0}
-    false = {"with": 0, "without": 0}
-    errors = []
-    for condition in ("glare", "lens_flare"):
-        for seed in range(1000, 1012):
-            p = synth_photo(np.random.default_rng(seed), condition=condition, scene="paper")
-            for name, det in (("with", with_it), ("without", without)):
-                dets = det.detect(p.image_rgb)
-                s = score_image(dets, p.markers)
-                found[name] += sum(s.found)
-                false[name] += s.n_false_positives
-                if name == "with":
-                    for d in dets:
-                        if d.source == "frame_surround":
-                            t = next(t for t in p.markers if t.color == d.color)
-                            errors.append(math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px)
+    found, false, added = _glare_and_flare_gains(MarkerDetector(), without, seeds=range(1000, 1012))
+    assert added and all(d.source == "frame_surround" for d, _ in added), added
+    errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
     # measured: 72 against 66 of the 96 markers, no false detection either way, centres 0.05-0.37 semi-majors off
     assert found["with"] >= found["without"] + 4, found
     assert false["with"] <= false["without"], false
-    assert errors and max(errors) < 0.5, errors
+    assert max(errors) < 0.5, errors
+
+
+def _without_veiled_paint():
+    """The default detector with the frame-surround search's second pass (VeiledPaintParams) off."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    fp = DetectorParams().frame_surround
+    return MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
+        fp, veiled=dataclasses.replace(fp.veiled, enabled=False))))
+
+
+def test_veiled_paint_search_adds_markers_under_glare_and_flare_on_them():
+    """Under glare and lens flare the frame-surround search's second pass (VeiledPaintParams) adds blue and green
+    markers the first missed, centred on them, and no false detection (seeds 2000-2011, not among those the limits
+    were read off)."""
+    from vision.detector import MarkerDetector
+    found, false, added = _glare_and_flare_gains(MarkerDetector(), _without_veiled_paint(), seeds=range(2000, 2012))
+    assert added and all(d.color in ("blue", "green") and d.source == "frame_surround" for d, _ in added), added
+    errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
+    # measured: 69 against 65 of the 96 markers, 2 false detections either way, centres 0.03-0.07 semi-majors off
+    assert found["with"] >= found["without"] + 3, found
+    assert false["with"] <= false["without"], false
+    assert max(errors) < 0.2, errors
+
+
+def _veiled_green_frame(*, green: str) -> np.ndarray:
+    """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and at (210, 110) green ``"paint"``
+    (albedo 0.05 / 0.30 / 0.07) or a ``"ghost"`` of green light (+0.12 G, +0.02 B) or ``"nothing"``, all under a
+    white veil of 0.3 plus a lobe of 0.6 (sigma 49 x 42 px) centred at (250, 100), in linear light: the whole frame
+    lifted (the feature's veil gate stays shut) and the lobe's slope across the green disc; 1 level of noise."""
+    from tests.photo_synth import linear_to_srgb
+
+    H, W = 240, 320
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+    albedo = np.full((H, W, 3), 0.22)
+    ghost = np.zeros((H, W, 3))
+
+    def disc(cx: float, cy: float) -> np.ndarray:
+        return (xx - cx) ** 2 + ((yy - cy) / 0.75) ** 2 <= 18.0 ** 2      # a ground disc seen at 49 degrees
+
+    albedo[disc(80, 170)] = (0.45, 0.04, 0.04)
+    if green == "paint":
+        albedo[disc(210, 110)] = (0.05, 0.30, 0.07)
+    elif green == "ghost":
+        ghost[disc(210, 110)] = (0.0, 0.12, 0.02)
+    veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
+    noise = np.random.default_rng(5).normal(0.0, 1.0, (H, W, 3))
+    return np.clip(linear_to_srgb(np.clip(albedo + veil[..., None] + ghost, 0.0, 1.0)) * 255.0 + noise,
+                   0, 255).round().astype(np.uint8)
+
+
+def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
+    """Green paint under a frame-wide veil on the slope of a glare lobe: the colour masks miss it (its chroma
+    compressed toward white) and the first frame-surround pass too (the surround's median, taken toward the lobe,
+    is brighter than its ground in every channel, so d fails the sign test); the second pass finds it, within 0.1
+    of its radius.
+    A ghost of green light in its place lifts the min channel instead of absorbing: not a marker, but it is one
+    without the absorption test (VeiledPaintParams.min_absorbed_dn; the paint: min channel 226 against 243)."""
+    import dataclasses
+
+    from vision.detector import MarkerDetector
+    with_it, without = MarkerDetector(), _without_veiled_paint()
+    vp = with_it.params.frame_surround.veiled
+    no_absorption = MarkerDetector(params=dataclasses.replace(with_it.params, frame_surround=dataclasses.replace(
+        with_it.params.frame_surround, veiled=dataclasses.replace(vp, min_absorbed_dn=-255.0))))
+    for green in ("paint", "ghost", "nothing"):
+        img = _veiled_green_frame(green=green)
+        for det in (with_it, without, no_absorption):
+            assert [(d.color, d.source) for d in det.detect(img) if d.color == "red"] == [("red", "blob")]
+        greens = {name: [d for d in det.detect(img) if d.color == "green"]
+                  for name, det in (("with", with_it), ("without", without), ("no_absorption", no_absorption))}
+        assert greens["without"] == [], greens
+        if green == "paint":
+            (d,) = greens["with"]
+            # the disc's centre is pixel (210, 110)'s, (210.5, 110.5); measured 1.35 px off, toward the lobe's far side
+            # (nearer the lobe the compressed chroma of d leaves the rim under the threshold)
+            assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 0.1 * 18.0, d
+        else:
+            assert greens["with"] == [], greens
+        if green == "ghost":
+            (d,) = greens["no_absorption"]    # measured 6.4 px off its centre; min channel 247 against its ring 243
+            assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 18.0, d
 
 
 def _ellipse_blob(*, centre: tuple[int, int], axes: tuple[int, int], angle_deg: float = 0.0,

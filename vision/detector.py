@@ -532,6 +532,52 @@ class SurroundParams:
 
 
 @dataclass(frozen=True)
+class VeiledPaintParams:
+    """A colour the frame-surround search (:class:`FrameSurroundParams`) still found no blob for, looked for once
+    more without the pixels' sign test, as paint under added light.
+
+    Under a glare lobe, a flare halo or a light gradient the frame's 120 px median surround is brighter or dimmer
+    than a marker's own ground, so d = L - L_s moves all three channels one way and the sign test fails, while d
+    keeps the paint's hue (generator paper sets, seeds 0-4: of the 80 blue and green markers at least 60 %
+    visible that were missed, 64 lay under glare or lens flare, 12 of them clipped white).  The pixels are d's
+    chroma over the same threshold and hue in the colour's range; each connected component that passes the
+    frame-surround search's shape tests is then tested against a ring of ``ring_px`` around it, on the image
+    itself (medians over the blob and the ring):
+
+    - the local difference d_loc = L(blob) - L(ring) has a chroma of ``min_local_chroma_k`` times the pixel
+      threshold and the colour's hue (the sign of its channels is not asked: paint on a near-white veiled
+      ground is darker in every channel);
+    - the blob is more colourful than its ring in its own sRGB chroma (max - min): ``min_own_excess_dn`` above
+      the ring's median and ``min_own_ratio`` times it, and ``min_own_over_ring_q75_dn`` above the ring's 75th
+      percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful as the blob);
+    - it absorbs: the median of min(R, G, B) ``min_absorbed_dn`` below the ring's (an additive ghost only lifts);
+    - but little: that median at least ``min_brightness_ratio`` of the ring's (light added over paint and ground
+      alike brings their min channels together; dark painted boxes of the marker's hue, unveiled, read
+      0.58-0.66 and are the colour masks' to judge);
+    - its semi-major at most ``max_size_ratio`` times the largest found (an occluder of the marker's hue merged
+      with it or standing beside it is larger: sets 5-25, 4 of 6 paper false detections at 2.1-4.2 times, the
+      markers gained at most 1.5, one occluder box scored as its marker 1.74).
+
+    Of a colour's passing blobs the one of most local chroma times area is kept, as a "frame_surround" detection.
+    Limits read off the generator's paper and approach sets 0-4 (the bench's), the size bound off the sets 5-25;
+    sets 26-29 held out (vision/README.md, Detector item 18).
+    """
+
+    enabled: bool = True
+    colors: tuple[str, ...] = ("blue", "green")   # the colours it applies to (any of COLORS): red and yellow are
+                                    # found at 97.8-98.1 % (paper sets 0-4) and their misses under glare are mostly
+                                    # clipped white
+    ring_px: int = 5                # px, range 1-16: the ring the blob is compared with
+    min_local_chroma_k: float = 1.0     # chroma of d_loc at least this many times the pixel threshold (range 0-10)
+    min_own_excess_dn: float = 8.0      # 8-bit levels (range 0-255): the blob's median sRGB chroma above the ring's ...
+    min_own_ratio: float = 2.0          # ... and at least this many times it (range 1-10) ...
+    min_own_over_ring_q75_dn: float = 3.0   # ... and this far above the ring's 75th percentile (range -255-255)
+    min_absorbed_dn: float = 4.0        # 8-bit levels (range 0-255): the min channel's median this far below the ring's
+    min_brightness_ratio: float = 0.7   # ... but at least this fraction of it (range 0-1)
+    max_size_ratio: float = 2.0         # semi-major at most this many times the largest found (range 1-inf)
+
+
+@dataclass(frozen=True)
 class FrameSurroundParams:
     """A colour the whole-frame search found no blob for (plain photographs and acquisition, where no marker is
     predicted), looked for once more by its colour relative to its surround (the d of :class:`SurroundParams`)
@@ -580,6 +626,7 @@ class FrameSurroundParams:
     min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
+    veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
 
 
 @dataclass(frozen=True)
@@ -1109,24 +1156,36 @@ def _difference_noise(chroma: np.ndarray, *, row_step: int = 1) -> float:
     return 1.4826 * float(np.median(cv2.absdiff(rows[:, 1:], rows[:, :-1]))) / math.sqrt(2.0)
 
 
-def _paint_pixels(*, d: np.ndarray, d_max: np.ndarray, d_min: np.ndarray, chroma: np.ndarray, threshold: float,
-                  sign_frac: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The pixels (rows, columns) where d could be paint -- a chroma of at least ``threshold`` (levels), one
-    channel above +sign_frac x its chroma and another below -sign_frac x it (paint adds and absorbs) -- and the
-    hue of d there (int, the 0-255 scale of the calibrated ranges).
-
-    The hue is that of d - min(d) >= 0 (a common offset of the channels leaves the hue), in degrees, taken to the
-    0-255 scale as OpenCV's 8-bit HSV_FULL rounds it (360 degrees wrap to 0); computed for those pixels only."""
-    ok = cv2.compare(chroma, threshold, cv2.CMP_GE)
-    above = cv2.addWeighted(d_max, 1.0, chroma, -sign_frac, 0.0, dtype=cv2.CV_32F)      # d_max - f chroma
-    below = cv2.addWeighted(d_min, 1.0, chroma, sign_frac, 0.0, dtype=cv2.CV_32F)       # d_min + f chroma
-    ok = cv2.bitwise_and(ok, cv2.bitwise_and(cv2.compare(above, 0.0, cv2.CMP_GE), cv2.compare(below, 0.0, cv2.CMP_LE)))
-    ys, xs = np.nonzero(ok)
-    if ys.size == 0:
-        return ys, xs, np.zeros(0, np.int32)
-    px = d[ys, xs].astype(np.float32) - d_min[ys, xs][:, None]
+def _difference_hues(d: np.ndarray) -> np.ndarray:
+    """(N,) int hues, the 0-255 scale of the calibrated ranges, of N differences d ((N, 3), per channel): the hue
+    of d - min(d) >= 0 (a common offset of the channels leaves the hue), in degrees, taken to the 0-255 scale as
+    OpenCV's 8-bit HSV_FULL rounds it (360 degrees wrap to 0)."""
+    px = d.astype(np.float32) - d.min(axis=1, keepdims=True).astype(np.float32)
     hue_deg = cv2.cvtColor(px.reshape(-1, 1, 3), cv2.COLOR_RGB2HSV)[:, 0, 0]
-    return ys, xs, np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
+    return np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
+
+
+def _paint_pixels(*, d: np.ndarray, d_max: np.ndarray, d_min: np.ndarray, chroma: np.ndarray, threshold: float,
+                  sign_frac: float | None, exclude: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pixels (rows, columns) where d could be paint -- a chroma of at least ``threshold`` (levels), one
+    channel above +sign_frac x its chroma and another below -sign_frac x it (paint adds and absorbs; None: no
+    sign test), and not set in ``exclude`` (uint8, where given) -- and the hue of d there
+    (:func:`_difference_hues`), computed for those pixels only."""
+    ok = cv2.compare(chroma, threshold, cv2.CMP_GE)
+    if sign_frac is not None:
+        above = cv2.addWeighted(d_max, 1.0, chroma, -sign_frac, 0.0, dtype=cv2.CV_32F)      # d_max - f chroma
+        below = cv2.addWeighted(d_min, 1.0, chroma, sign_frac, 0.0, dtype=cv2.CV_32F)       # d_min + f chroma
+        ok = cv2.bitwise_and(ok, cv2.bitwise_and(cv2.compare(above, 0.0, cv2.CMP_GE),
+                                                 cv2.compare(below, 0.0, cv2.CMP_LE)))
+    if exclude is not None:
+        ok = cv2.bitwise_and(ok, cv2.bitwise_not(exclude))
+    points = cv2.findNonZero(ok)        # x, y in row-major order, as np.nonzero (2.5x its speed)
+    if points is None:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0, np.int32)
+    points = points.reshape(-1, 2)
+    xs, ys = points[:, 0], points[:, 1]
+    return ys, xs, _difference_hues(d[ys, xs])
 
 
 def _paint_mask(shape: tuple[int, int], pixels: tuple[np.ndarray, np.ndarray, np.ndarray], rng_: "ColorRange"
@@ -1884,7 +1943,8 @@ class MarkerDetector:
     def _frame_surround_rescue(self, img: np.ndarray, *, colors: tuple[str, ...], found: list[MarkerDetection],
                                camera, R_cam_to_runway: np.ndarray | None, t_s: float) -> list[MarkerDetection]:
         """At most one blob of each of ``colors`` relative to its surround in the frame ``img`` around the
-        detections ``found`` (:class:`FrameSurroundParams`); blobs centred on one of them are skipped."""
+        detections ``found`` (:class:`FrameSurroundParams`; for a colour still missing, as veiled paint,
+        :class:`VeiledPaintParams`); blobs centred on one of them are skipped."""
         fp, bp = self.params.frame_surround, self.params.blob
         FH, FW = img.shape[:2]
         k = fp.downsample
@@ -1904,21 +1964,24 @@ class MarkerDetector:
         img = img[by0:by1, bx0:bx1]
         h, w = img.shape[:2]
         decode = _decode_lut16()
+        lin = cv2.LUT(img, decode)
         small = cv2.resize(img, (w // k, h // k), interpolation=cv2.INTER_AREA)
         surround = cv2.resize(cv2.LUT(cv2.medianBlur(small, fp.median_px), decode), (w, h),
                               interpolation=cv2.INTER_LINEAR)
-        d, d_max, d_min, chroma = _surround_difference(cv2.LUT(img, decode), surround)
+        d, d_max, d_min, chroma = _surround_difference(lin, surround)
         thr = max(fp.chroma_noise_k * _difference_noise(chroma, row_step=fp.noise_row_step),
                   fp.min_chroma_lin * SURROUND_LEVELS)
-        pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
         m = bp.border_margin_px                           # a blob cut by the box is skipped too
         min_area, max_area = fp.min_area_px, bp.max_area_frac * FW * FH
         out: list[MarkerDetection] = []
-        for color in colors:
-            mask = _paint_mask((h, w), pixels, self.thresholds.blob[color])
+
+        def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection]) -> tuple | None:
+            """The blob (x, y, 0/1 pixels, centre (u, v), semi-major) of ``mask`` (the box's pixels) that passes the
+            shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, a)``
+            (None: it does not stand out)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
-                continue
+                return None
             rows, cols, (ox, oy) = box
             n, labels, stats, _ = cv2.connectedComponentsWithStats(mask[rows, cols], connectivity=8)
             stats[:, 0] += ox
@@ -1943,28 +2006,84 @@ class MarkerDetector:
                         area) > bp.max_rect_like:
                     continue
                 u, v = ex + bx + 0.5, ey + by + 0.5                   # the box's pixels
-                if any(math.hypot(u + bx0 - o.u_px, v + by0 - o.v_px) <= o.radius_px for o in found):
+                if any(math.hypot(u + bx0 - o.u_px, v + by0 - o.v_px) <= o.radius_px for o in others):
                     continue                    # on a marker of another colour
                 if camera is not None and R_cam_to_runway is not None and self._ellipse_mismatch(
                         shape=expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u + bx0,
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
                     continue
-                (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
-                c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
-                c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
-                if (c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr
-                        or c_in < fp.min_ring_ratio * c_ring):
+                blob_mass = mass(blob, bx, by, area, a)
+                if blob_mass is not None and blob_mass > best_mass:
+                    best, best_mass = (bx, by, blob, (u, v), a), blob_mass
+            return best
+
+        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, a: float) -> float | None:
+            """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
+            (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
+            c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
+            c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
+            if (c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr
+                    or c_in < fp.min_ring_ratio * c_ring):
+                return None
+            return c_in * area
+
+        vp = fp.veiled
+        largest_a = max((o.radius_px for o in found), default=math.inf)
+
+        def veiled_paint(rng_: ColorRange):
+            """The mass of :func:`best_blob` for a blob of paint of ``rng_``'s hue under added light
+            (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
+            def mass(blob: np.ndarray, bx: int, by: int, area: int, a: float) -> float | None:
+                if a > vp.max_size_ratio * largest_a:
+                    return None
+                (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=vp.ring_px, w=w, h=h)
+                if not cv2.countNonZero(ring):
+                    return None
+                img_box = img[Y0:Y1, X0:X1]
+                # the 8-bit tests first (histogram medians), the linear difference's medians last
+                mc = min_channel(img_box)
+                mc_in, mc_ring = median_dn(mc, mask=inner), median_dn(mc, mask=ring)
+                if mc_ring - mc_in < vp.min_absorbed_dn or mc_in < vp.min_brightness_ratio * mc_ring:
+                    return None
+                own = cv2.subtract(cv2.max(cv2.max(img_box[..., 0], img_box[..., 1]), img_box[..., 2]),
+                                   mc)                                # the pixels' own chroma, max - min
+                own_in, own_ring = median_dn(own, mask=inner), median_dn(own, mask=ring)
+                if (own_in - own_ring < vp.min_own_excess_dn or own_in < vp.min_own_ratio * own_ring
+                        or own_in - quantile_dn(own, 0.75, mask=ring) < vp.min_own_over_ring_q75_dn):
+                    return None
+                lin_box = lin[Y0:Y1, X0:X1]
+                d_loc = (np.median(lin_box[inner > 0], axis=0) - np.median(lin_box[ring > 0], axis=0))[None, :]
+                chroma_loc = float(d_loc.max() - d_loc.min())
+                if chroma_loc < vp.min_local_chroma_k * thr or not _hue_lut(rng_)[_difference_hues(d_loc)[0]]:
+                    return None
+                return chroma_loc * area
+            return mass
+
+        pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
+        searches = [(colors, lambda rng_: stands_out, False)]
+        if vp.enabled:
+            searches.append((vp.colors, veiled_paint, True))
+        for wanted, mass_of, veiled in searches:
+            todo = [c for c in colors if c in wanted and not any(o.color == c for o in out)]
+            if veiled and todo:
+                # the pixels that failed the sign test join those that passed it (their hues computed once)
+                signed = np.zeros((h, w), np.uint8)
+                signed[pixels[0], pixels[1]] = 255
+                rest = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=None,
+                                     exclude=signed)
+                pixels = tuple(np.concatenate(pair) for pair in zip(pixels, rest))
+            for color in todo:
+                rng_ = self.thresholds.blob[color]
+                best = best_blob(_paint_mask((h, w), pixels, rng_), mass=mass_of(rng_),
+                                 others=found + out if veiled else found)
+                if best is None:
                     continue
-                if c_in * area > best_mass:
-                    best, best_mass = (bx, by, blob, (u, v), a), c_in * area
-            if best is None:
-                continue
-            bx, by, blob, centre, a = best
-            u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]], blob=blob,
-                                             base=0.0, origin=(bx, by), fallback=centre)
-            out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a), score=fp.score,
-                                       t_s=t_s, source="frame_surround"))
+                bx, by, blob, centre, a = best
+                u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]], blob=blob,
+                                                 base=0.0, origin=(bx, by), fallback=centre)
+                out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a),
+                                           score=fp.score, t_s=t_s, source="frame_surround"))
         return out
 
     @staticmethod
