@@ -1,4 +1,5 @@
-"""The OSMesa fallback of sim/camera/gl.py: the same frame as EGL, and a one-line error when libOSMesa is broken.
+"""The OSMesa fallback of sim/camera/gl.py: the same frame as EGL, chosen by itself where EGL cannot open a
+context, and a one-line error when libOSMesa is broken or EGL fails with no OSMesa to fall back on.
 
 Each platform gets a fresh interpreter: PyOpenGL fixes its platform at its first import.  Both
 platforms are Mesa's llvmpipe, and with gl.py's repairs pyrender draws and reads back through
@@ -26,24 +27,34 @@ needs_osmesa = pytest.mark.skipif(ctypes.util.find_library("OSMesa") is None,
                                          "or run scripts/setup.sh as root)")
 
 
-def _python(code: str, *, platform: str, env_extra: dict | None = None) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYOPENGL_PLATFORM": platform, **(env_extra or {})}
+# glvnd's libEGL (Debian's libegl1) with no vendor library to dispatch to: it loads, but has no device.
+NO_EGL_VENDOR = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/no_vendor.json"}
+
+
+def _python(code: str, *, platform: str | None, env_extra: dict | None = None) -> subprocess.CompletedProcess:
+    """A fresh interpreter; ``platform=None`` leaves PYOPENGL_PLATFORM unset, for gl.py to choose."""
+    env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
+    env.update({"PYOPENGL_PLATFORM": platform} if platform else {})
+    env.update(env_extra or {})
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, capture_output=True, text=True,
                           timeout=120, env=env)
 
 
-def _render_nominal_frame(tmp_path: Path, *, platform: str) -> np.ndarray:
-    """The nominal scenario's approach frame 60 m before the threshold (what `autoland render` writes)."""
-    out = tmp_path / f"{platform}.png"
+def _render_nominal_frame(tmp_path: Path, *, platform: str | None, expect: str | None = None,
+                          env_extra: dict | None = None) -> np.ndarray:
+    """The nominal scenario's approach frame 60 m before the threshold (what `autoland render` writes), drawn on
+    ``platform`` (None: the one gl.py chooses) by the platform ``expect`` (default: ``platform``)."""
+    expect = expect or platform
+    out = tmp_path / f"{platform}-{expect}.png"
     proc = _python(f"""
-        from OpenGL import platform as gl_platform      # after the render: the platform PyOpenGL really used
         from sim.camera.approach import render_approach_frame
         from sim.scenario import load_scenario
         render_approach_frame(load_scenario({str(NOMINAL)!r}), distance_m=60.0, out_path={str(out)!r})
+        from OpenGL import platform as gl_platform      # after the render: the platform PyOpenGL really used
         print(type(gl_platform.PLATFORM).__name__)
-    """, platform=platform)
+    """, platform=platform, env_extra=env_extra)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert proc.stdout.strip().splitlines()[-1] == {"egl": "EGLPlatform", "osmesa": "OSMesaPlatform"}[platform]
+    assert proc.stdout.strip().splitlines()[-1] == {"egl": "EGLPlatform", "osmesa": "OSMesaPlatform"}[expect]
     image = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
     assert image is not None and image.shape == (480, 640, 3)
     return image
@@ -73,4 +84,43 @@ def test_broken_libosmesa_is_one_line_and_exit_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("autoland: error: "), proc.stderr[-3000:]
     assert "libOSMesa could not be loaded" in lines[0] and "apt-get install libosmesa6" in lines[0], lines[0]
+    assert not (tmp_path / "f.png").exists()
+
+
+@needs_osmesa
+def test_egl_without_a_driver_falls_back_to_osmesa_by_itself(tmp_path):
+    """PYOPENGL_PLATFORM unset and a libEGL that loads but has no device: gl.py's probe sees it and OSMesa draws
+    the same frame that EGL draws where it works."""
+    egl = _render_nominal_frame(tmp_path, platform=None, expect="egl")
+    fallback = _render_nominal_frame(tmp_path, platform=None, expect="osmesa", env_extra=NO_EGL_VENDOR)
+    assert egl.std() > 5.0
+    assert np.array_equal(egl, fallback)
+
+
+@needs_osmesa
+def test_unloadable_libegl_falls_back_to_osmesa_by_itself(tmp_path):
+    """A truncated libEGL.so.1 first on the library path (a broken install), PYOPENGL_PLATFORM unset."""
+    libdir = tmp_path / "lib"
+    libdir.mkdir()
+    for name in ("libEGL.so.1", "libEGL.so"):
+        (libdir / name).write_bytes(b"\x7fELF truncated")
+    frame = _render_nominal_frame(tmp_path, platform=None, expect="osmesa",
+                                  env_extra={"LD_LIBRARY_PATH": f"{libdir}:{os.environ.get('LD_LIBRARY_PATH', '')}"})
+    assert frame.std() > 5.0
+
+
+def test_failing_egl_without_osmesa_is_one_line_and_exit_2(tmp_path):
+    """EGL loads but opens no context, and no libOSMesa is installed: one line that says why and what to install."""
+    proc = _python(f"""
+        import ctypes.util, sys
+        find = ctypes.util.find_library
+        ctypes.util.find_library = lambda name: None if name == "OSMesa" else find(name)   # no libOSMesa
+        from sim.cli import main
+        sys.exit(main(["render", {str(NOMINAL)!r}, "--distance-m", "60", "--out", {str(tmp_path / "f.png")!r}]))
+    """, platform=None, env_extra=NO_EGL_VENDOR)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-3000:])
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("autoland: error: "), proc.stderr[-3000:]
+    assert "EGL cannot open an OpenGL context (eglQueryDevicesEXT found no EGL device)" in lines[0], lines[0]
+    assert "apt-get install libegl1" in lines[0] and "libosmesa6" in lines[0], lines[0]
     assert not (tmp_path / "f.png").exists()

@@ -2,8 +2,9 @@
 
 pyrender (through PyOpenGL) picks its OpenGL platform when it is first
 imported, from the ``PYOPENGL_PLATFORM`` environment variable.  This module is
-the only place that sets it: EGL if Mesa's libEGL is installed, else OSMesa,
-else it raises :class:`RenderError` naming the Debian packages to install.
+the only place that sets it: EGL if libEGL is installed and opens pyrender's
+context (probed first, :func:`egl_failure`), else OSMesa, else it raises
+:class:`RenderError` naming the Debian packages to install.
 Nothing happens at import time; :func:`import_pyrender` does the work once per
 call (Python caches the imported module).
 
@@ -45,18 +46,99 @@ class RenderError(RuntimeError):
 
 
 def select_platform() -> str:
-    """The PyOpenGL platform to use, setting ``PYOPENGL_PLATFORM`` if the user has not."""
+    """The PyOpenGL platform to use, setting ``PYOPENGL_PLATFORM`` if the user has not.
+
+    EGL where libEGL is installed and opens the context pyrender asks for (:func:`egl_failure`), else OSMesa
+    where libOSMesa is installed, else a :class:`RenderError` saying why EGL failed and what to install.  A
+    platform the user set is taken as it is (its failures are reported when the context is made).  The choice
+    is written to the environment, so child processes (sweep workers) inherit it without probing again.
+    """
     chosen = os.environ.get("PYOPENGL_PLATFORM")
     if chosen:
         return chosen
-    if ctypes.util.find_library("EGL"):
+    egl_problem = egl_failure() if ctypes.util.find_library("EGL") else "libEGL is not installed"
+    if egl_problem is None:
         chosen = "egl"
     elif ctypes.util.find_library("OSMesa"):
         chosen = "osmesa"
-    else:
+    elif egl_problem == "libEGL is not installed":
         raise RenderError(f"no headless OpenGL library found (neither libEGL nor libOSMesa); {INSTALL_HINT}")
+    else:
+        raise RenderError(f"EGL cannot open an OpenGL context ({egl_problem}) and libOSMesa, the fallback, is not "
+                          f"installed; {INSTALL_HINT}")
     os.environ["PYOPENGL_PLATFORM"] = chosen
     return chosen
+
+
+# EGL 1.5 and EGL_EXT_platform_device values (Khronos eglext.h; the same as PyOpenGL's OpenGL.raw.EGL).
+_EGL = {"NONE": 0x3038, "SURFACE_TYPE": 0x3033, "PBUFFER_BIT": 0x0001, "BLUE_SIZE": 0x3022, "GREEN_SIZE": 0x3023,
+        "RED_SIZE": 0x3024, "DEPTH_SIZE": 0x3025, "COLOR_BUFFER_TYPE": 0x303F, "RGB_BUFFER": 0x308E,
+        "RENDERABLE_TYPE": 0x3040, "OPENGL_BIT": 0x0008, "CONFORMANT": 0x3042, "OPENGL_API": 0x30A2,
+        "CONTEXT_MAJOR_VERSION": 0x3098, "CONTEXT_MINOR_VERSION": 0x30FB, "CONTEXT_OPENGL_PROFILE_MASK": 0x30FD,
+        "CONTEXT_OPENGL_CORE_PROFILE_BIT": 0x0001, "PLATFORM_DEVICE_EXT": 0x313F}
+
+
+def egl_failure() -> str | None:
+    """Why EGL cannot give pyrender its context, or None where it can.
+
+    Makes, with ctypes and before PyOpenGL is imported (PyOpenGL fixes its platform at its first import), what
+    pyrender 0.1.45's ``EGLPlatform.init_context`` makes: the first device's display (``eglQueryDevicesEXT``,
+    ``eglGetPlatformDisplayEXT``; the default display without the extension), ``eglInitialize``, a pbuffer
+    configuration with 8-bit colour and a 24-bit depth buffer, the OpenGL API and a 4.1 core context, which it
+    then destroys.  A libEGL that loads but has no working driver (no Mesa EGL vendor, a broken DRI install)
+    fails here instead of inside pyrender, so that OSMesa can be used instead.
+    """
+    try:
+        lib = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+    except OSError as exc:
+        return f"libEGL could not be loaded: {exc}"
+    vp, i32 = ctypes.c_void_p, ctypes.c_int32
+    proc = lib.eglGetProcAddress
+    proc.restype, proc.argtypes = vp, [ctypes.c_char_p]
+    lib.eglGetDisplay.restype, lib.eglGetDisplay.argtypes = vp, [vp]
+    lib.eglInitialize.restype, lib.eglInitialize.argtypes = ctypes.c_uint, [vp, ctypes.POINTER(i32),
+                                                                            ctypes.POINTER(i32)]
+    lib.eglChooseConfig.restype = ctypes.c_uint
+    lib.eglChooseConfig.argtypes = [vp, ctypes.POINTER(i32), ctypes.POINTER(vp), i32, ctypes.POINTER(i32)]
+    lib.eglBindAPI.restype, lib.eglBindAPI.argtypes = ctypes.c_uint, [ctypes.c_uint]
+    lib.eglCreateContext.restype, lib.eglCreateContext.argtypes = vp, [vp, vp, vp, ctypes.POINTER(i32)]
+    lib.eglDestroyContext.restype, lib.eglDestroyContext.argtypes = ctypes.c_uint, [vp, vp]
+    query = proc(b"eglQueryDevicesEXT")
+    platform_display = proc(b"eglGetPlatformDisplayEXT")
+    if query and platform_display:
+        query_devices = ctypes.CFUNCTYPE(ctypes.c_uint, i32, ctypes.POINTER(vp), ctypes.POINTER(i32))(query)
+        n = i32(0)
+        if not query_devices(0, None, ctypes.byref(n)) or n.value < 1:
+            return "eglQueryDevicesEXT found no EGL device"
+        devices = (vp * n.value)()
+        if not query_devices(n.value, devices, ctypes.byref(n)) or n.value < 1:
+            return "eglQueryDevicesEXT found no EGL device"
+        display = ctypes.CFUNCTYPE(vp, ctypes.c_uint, vp, ctypes.POINTER(i32))(platform_display)(
+            _EGL["PLATFORM_DEVICE_EXT"], devices[0], None)
+    else:
+        display = lib.eglGetDisplay(None)
+    if not display:
+        return "no EGL display"
+    major, minor = i32(0), i32(0)
+    if not lib.eglInitialize(display, ctypes.byref(major), ctypes.byref(minor)):
+        return "eglInitialize failed"
+    e = _EGL
+    config_attributes = (i32 * 17)(e["SURFACE_TYPE"], e["PBUFFER_BIT"], e["BLUE_SIZE"], 8, e["RED_SIZE"], 8,
+                                   e["GREEN_SIZE"], 8, e["DEPTH_SIZE"], 24, e["COLOR_BUFFER_TYPE"], e["RGB_BUFFER"],
+                                   e["RENDERABLE_TYPE"], e["OPENGL_BIT"], e["CONFORMANT"], e["OPENGL_BIT"], e["NONE"])
+    config, n_configs = vp(), i32(0)
+    if not lib.eglChooseConfig(display, config_attributes, ctypes.byref(config), 1, ctypes.byref(n_configs)) \
+            or n_configs.value < 1:
+        return "no EGL configuration with a pbuffer, 8-bit RGB and a 24-bit depth buffer for OpenGL"
+    if not lib.eglBindAPI(e["OPENGL_API"]):
+        return "eglBindAPI(EGL_OPENGL_API) failed"
+    context_attributes = (i32 * 7)(e["CONTEXT_MAJOR_VERSION"], 4, e["CONTEXT_MINOR_VERSION"], 1,
+                                   e["CONTEXT_OPENGL_PROFILE_MASK"], e["CONTEXT_OPENGL_CORE_PROFILE_BIT"], e["NONE"])
+    context = lib.eglCreateContext(display, config, None, context_attributes)
+    if not context:
+        return "eglCreateContext could not make an OpenGL 4.1 core context"
+    lib.eglDestroyContext(display, context)
+    return None
 
 
 # From Mesa's GL/osmesa.h (Mesa >= 11.2); PyOpenGL 3.1.0 lacks them.
