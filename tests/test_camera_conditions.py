@@ -331,6 +331,50 @@ def test_camera_schedule_switches_conditions_on_height():
         assert pipe.conditions_at(p_cam_runway_m=np.array([-50.0, 0.0, -8.0]), t_s=9.0) == ("noise", "glare")
 
 
+def test_camera_schedule_needs_every_trigger_and_replaces_on_request():
+    """Height, distance to the threshold centre and time must all hold (strictly below, strictly within, from);
+    mode = replace puts the scheduled conditions in place of imaging.conditions."""
+    scenario = scenario_with("imaging.schedule.enabled=true", 'imaging.schedule.conditions=["glare", "noise"]',
+                             "imaging.schedule.below_height_m=12", "imaging.schedule.within_distance_m=100",
+                             "imaging.schedule.after_time_s=5", 'imaging.conditions=["dim"]', width=W, height=H)
+    with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(0)) as renderer:
+        at = renderer.pipeline.conditions_at
+        inside = np.array([-60.0, 0.0, -6.0])                          # 6 m up, 60.3 m from the threshold
+        assert at(p_cam_runway_m=inside, t_s=5.0) == ("dim", "glare", "noise")
+        assert at(p_cam_runway_m=inside, t_s=4.99) == ("dim",)                         # too early
+        assert at(p_cam_runway_m=np.array([-60.0, 0.0, -12.0]), t_s=9.0) == ("dim",)   # not below 12 m
+        assert at(p_cam_runway_m=np.array([-99.9, 0.0, -6.0]), t_s=9.0) == ("dim",)    # 100.08 m away
+        assert at(p_cam_runway_m=np.array([30.0, 70.0, -6.0]), t_s=9.0) == ("dim", "glare", "noise")  # 76 m, aside
+    replace = scenario_with("imaging.schedule.enabled=true", 'imaging.schedule.conditions=["glare"]',
+                            "imaging.schedule.mode=replace", "imaging.schedule.after_time_s=5",
+                            'imaging.conditions=["dim", "noise"]', width=W, height=H)
+    with CameraRenderer.from_scenario(replace, rng=np.random.default_rng(0)) as renderer:
+        assert renderer.pipeline.conditions_at(p_cam_runway_m=np.array([-60.0, 0.0, -6.0]), t_s=6.0) == ("glare",)
+        assert renderer.pipeline.conditions_at(p_cam_runway_m=np.array([-60.0, 0.0, -6.0]), t_s=1.0) == ("dim",
+                                                                                                         "noise")
+
+
+def test_camera_frames_of_a_run_follow_the_schedule_by_their_own_time_and_pose():
+    """A renderer stepped along the glide path with the scheduled switch to high exposure below 8 m: each frame is
+    the one rendered with the conditions its capture pose calls for, the frames before the switch plain."""
+    scenario = scenario_with("imaging.schedule.enabled=true", 'imaging.schedule.conditions=["high_exposure"]',
+                             "imaging.schedule.mode=replace", "imaging.schedule.below_height_m=8",
+                             'imaging.conditions=["normal"]', width=W, height=H)
+    with CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(0)) as renderer:
+        switched = []
+        for k, distance_m in enumerate((120.0, 80.0, 60.0, 40.0, 20.0)):
+            state = approach_state(scenario, distance_m=distance_m)
+            frame = renderer.render(state)                              # conditions from the schedule
+            low = -float(frame.p_cam_runway_m[2]) < 8.0
+            expected = renderer.render(state, conditions=("high_exposure",) if low else ("normal",))
+            assert np.array_equal(frame.image_rgb, expected.image_rgb), distance_m
+            switched.append(low)
+            if low:
+                plain = renderer.render(state, conditions=("normal",)).image_rgb
+                assert frame.image_rgb.mean() > plain.mean() + 10
+        assert switched == [False, False, False, True, True]            # 8 m is crossed 46 m out (6 deg glide)
+
+
 def test_camera_consecutive_gains_are_one_product_of_the_conditions(rig):
     """dim, then both exposures and both gradients (applied as one product in one pass): the same codes as
     each condition applied in turn in float64 and encoded by the exact curve, within one level."""

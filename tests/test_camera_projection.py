@@ -19,9 +19,10 @@ POSES = [  # (distance before the threshold m, roll deg, extra pitch deg, latera
 ]
 
 
-@pytest.fixture(scope="module", params=[1, 4], ids=["1spp", "msaa4"])
+@pytest.fixture(scope="module", params=[(1, 4), (4, 4), (4, 8)], ids=["1spp", "msaa4", "msaa4-8markers"])
 def rig(request):
-    scenario = scenario_with(f"camera.antialiasing_samples={request.param}")
+    samples, n_markers = request.param
+    scenario = scenario_with(f"camera.antialiasing_samples={samples}", f"runway.markers={n_markers}")
     renderer = CameraRenderer.from_scenario(scenario, rng=np.random.default_rng(3))
     yield scenario, renderer
     renderer.close()
@@ -32,12 +33,13 @@ def test_camera_marker_blobs_sit_on_projected_centres(rig, distance_m, roll_deg,
     """Rendered blob centroid vs (a) the exact centroid of the projected disc and (b) the projected centre.
 
     (a) checks the renderer's camera against PinholeCamera (intrinsics, pose, the
-    one OpenGL conversion) to 0.5 px with 4x MSAA, and to the issue's 1 px with one
+    one OpenGL conversion) to 0.5 px with 4x MSAA (blobs of 20 px and more), and to the issue's 1 px with one
     sample per pixel (aliasing moves a few-pixel blob's centroid by up to 0.7 px).  (b) is the detector's view: the
     projection of a circle's centre is not the centroid of the projected
     ellipse (perspective); the offset reaches about 1.0 px for the near
     markers at 20 m and is below 0.35 px from 30 m on.  Where that offset is
-    under 0.5 px, centre and blob centroid must agree within 1 px.
+    under 0.5 px, centre and blob centroid must agree within 1 px.  With 8 markers (pairs out to 130 m beyond
+    the threshold) every one of them, in its own colour, is held to the same.
     """
     scenario, renderer = rig
     state = approach_state(scenario, distance_m=distance_m, roll_deg=roll_deg, extra_pitch_deg=pitch_deg,
@@ -58,8 +60,10 @@ def test_camera_marker_blobs_sit_on_projected_centres(rig, distance_m, roll_deg,
         got, weight = blob_centroid(frame.image_rgb, background, rim_uv=rim_uv,
                                     paint_rgb=scenario.imaging.scene.marker_rgb(marker.color))
         assert weight > 5.0, f"{marker.color} marker not visible at {distance_m} m"
-        tol_px = 0.5 if renderer.params.antialiasing_samples == 4 else 1.0
-        assert np.linalg.norm(got - exact) < tol_px, (marker.color, got, exact)
+        # 4 samples per pixel place a blob to 0.5 px once it holds 20 px of paint; below that (a marker 130 m
+        # beyond the threshold seen from 60 m out: 10 px) and at 1 sample, the issue's 1 px
+        tol_px = 0.5 if renderer.params.antialiasing_samples == 4 and weight >= 20.0 else 1.0
+        assert np.linalg.norm(got - exact) < tol_px, (marker.color, got, exact, weight)
         if np.linalg.norm(exact - centre_uv) < 0.5:
             assert np.linalg.norm(got - centre_uv) < 1.0, (marker.color, got, centre_uv)
         checked += 1

@@ -408,3 +408,111 @@ def test_camera_marker_box_is_the_full_frame_msaa_render_and_one_sample_outside(
     for k in ("far", "mid"):
         differs = (images["full"][k] != images["one"][k]).any(axis=-1)
         assert differs.any() and not np.array_equal(images["markers"][k], images["one"][k])
+
+
+@pytest.mark.parametrize("n_markers", [4, 6, 8])
+def test_camera_marker_layout_is_pairs_at_the_edges_in_the_papers_colour_order(n_markers):
+    """runway.markers = 4, 6 or 8: pairs marker_spacing_m apart from marker_first_x_m, left (-y) first, each rim
+    marker_edge_inset_m inside the paved edge, colours yellow, blue, green, red repeating."""
+    runway = scenario_with(f"runway.markers={n_markers}").runway
+    layout = MarkerLayout.from_runway(runway)
+    order = ("yellow", "blue", "green", "red")
+    assert layout.colors == tuple(order[i % 4] for i in range(n_markers))
+    p = layout.positions_runway_m
+    y_edge = runway.width_m / 2 - runway.marker_edge_inset_m - runway.marker_diameter_m / 2
+    for k in range(n_markers // 2):
+        left, right = p[2 * k], p[2 * k + 1]
+        assert left[0] == right[0] == pytest.approx(runway.marker_first_x_m + k * runway.marker_spacing_m)
+        assert (left[1], right[1]) == (pytest.approx(-y_edge), pytest.approx(y_edge))
+    assert np.all(p[:, 2] == 0.0)
+    assert all(m.diameter_m == runway.marker_diameter_m for m in layout.markers)
+
+
+def _projected_mask(cam, frame, quads_runway_m, *, shape) -> np.ndarray:
+    """Pixels inside the projections of flat runway-frame quads (4 x 3 corners each) wholly in front."""
+    mask = np.zeros(shape, np.uint8)
+    for quad in quads_runway_m:
+        uv, front = cam.project(np.asarray(quad, float), R_cam_to_runway=frame.R_cam_to_runway,
+                                p_cam_runway_m=frame.p_cam_runway_m)
+        if front.all():
+            cv2.fillConvexPoly(mask, np.round(uv * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
+def test_camera_scene_has_textured_asphalt_white_markings_grass_and_sky():
+    """Seen from the glide path 5 m before the threshold: the white markings are drawn where runway_markings puts them (hiding the
+    layer takes 45+ levels off their pixels and nothing elsewhere), the pavement is gray asphalt with texture
+    (asphalt_grain = 0 takes most of it away), the ground beside it grass-green, and the sky above the horizon blue."""
+    from sim.camera.scene import runway_markings
+    sc = scenario_with()
+    renderer = CameraRenderer.from_scenario(sc, rng=np.random.default_rng(5))
+    flat = CameraRenderer.from_scenario(scenario_with("imaging.scene.asphalt_grain=0"), rng=np.random.default_rng(5))
+    try:
+        state = approach_state(sc, distance_m=5.0)
+        renderer.set_layer_visible("markers", False)
+        frame = renderer.render(state, conditions=())
+        renderer.set_layer_visible("markings", False)
+        bare = renderer.render(state, conditions=()).image_rgb.astype(np.int16)
+        flat.set_layer_visible("markings", False)
+        flat.set_layer_visible("markers", False)
+        flat_bare = flat.render(state, conditions=()).image_rgb.astype(np.int16)
+        cam, shape = renderer.camera, frame.image_rgb.shape[:2]
+        drop = (frame.image_rgb.astype(np.int16) - bare).min(axis=2)
+        prims = runway_markings(runway=sc.runway, scene=sc.imaging.scene)
+        kinds = {p.name.rstrip("_0123456789") for p in prims}
+        assert {"threshold_line", "threshold_bar", "centreline", "edge_line"} <= kinds
+        painted = _projected_mask(cam, frame, [p.positions_runway_m for p in prims], shape=shape)
+        layout = renderer.geometry.layout
+        assert painted.sum() > 2000
+        inner = cv2.erode(painted.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        outside = ~cv2.dilate(painted.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        assert np.median(drop[inner]) >= 45 and np.percentile(drop[inner], 10) >= 20
+        assert np.abs(drop[outside]).max() <= 2           # the markings' layer changes nothing else
+        for kind in ("threshold_bar", "centreline", "edge_line"):   # each kind drawn, not only the sum of them
+            m = _projected_mask(cam, frame, [p.positions_runway_m for p in prims if p.name.startswith(kind)],
+                                shape=shape)
+            m = cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            assert m.sum() > 30 and np.median(drop[m]) >= 45, kind
+        half_w, length = sc.runway.width_m / 2, sc.runway.length_m
+        pavement = _projected_mask(cam, frame, [[(0, -half_w, 0), (length, -half_w, 0), (length, half_w, 0),
+                                                 (0, half_w, 0)]], shape=shape)
+        marker_zone = _projected_mask(cam, frame, [[(m.p_runway_m[0] - 4, m.p_runway_m[1] - 4, 0),
+                                                    (m.p_runway_m[0] + 4, m.p_runway_m[1] - 4, 0),
+                                                    (m.p_runway_m[0] + 4, m.p_runway_m[1] + 4, 0),
+                                                    (m.p_runway_m[0] - 4, m.p_runway_m[1] + 4, 0)]
+                                                   for m in layout.markers], shape=shape)
+        asphalt = cv2.erode((pavement & ~painted & ~marker_zone).astype(np.uint8),
+                            np.ones((9, 9), np.uint8)).astype(bool)
+        assert asphalt.sum() > 5000
+        px = bare[asphalt]
+        assert np.abs(px.mean(axis=0) - px.mean()).max() < 6          # gray
+        assert px.std(axis=0).min() > 6.0                             # textured (measured 8.9-9.0 levels)
+        # asphalt_grain = 0 leaves only the faint large-scale tint (measured 2.9-4.8): the grain is the rest
+        assert np.all(px.std(axis=0) > 1.5 * flat_bare[asphalt].std(axis=0))
+        grass = _projected_mask(cam, frame, [[(0, half_w + 8, 0), (60, half_w + 8, 0), (60, half_w + 40, 0),
+                                              (0, half_w + 40, 0)]], shape=shape)
+        g = bare[grass].mean(axis=0)
+        assert grass.sum() > 1000 and g[1] > g[0] + 10 and g[1] > g[2] + 20
+        horizon_v = cam.project(np.array([[20000.0, 0.0, 0.0]]), R_cam_to_runway=frame.R_cam_to_runway,
+                                p_cam_runway_m=frame.p_cam_runway_m)[0][0][1]
+        assert 10 < horizon_v < shape[0] - 10
+        sky = bare[: int(horizon_v) - 10].reshape(-1, 3).mean(axis=0)
+        assert sky[2] > sky[0] + 20
+    finally:
+        renderer.close()
+        flat.close()
+
+
+def test_camera_sun_direction_is_relative_to_the_runway_heading():
+    """Runway frame x along the runway, y to its right, z down: a sun at the runway's heading stands ahead, 90 deg
+    clockwise of it to the right, and its elevation lifts it (z < 0)."""
+    from sim.camera.scene import sun_direction_runway
+    ahead = sun_direction_runway(elevation_deg=0.0, azimuth_deg=250.0, runway_heading_deg=250.0)
+    right = sun_direction_runway(elevation_deg=30.0, azimuth_deg=340.0, runway_heading_deg=250.0)
+    behind_right = sun_direction_runway(elevation_deg=60.0, azimuth_deg=25.0, runway_heading_deg=250.0)  # 135 deg cw
+    np.testing.assert_allclose(ahead, [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(right, [0.0, math.cos(math.radians(30)), -0.5], atol=1e-12)
+    c = math.cos(math.radians(60))
+    np.testing.assert_allclose(behind_right, [-c * math.sqrt(0.5), c * math.sqrt(0.5), -math.sin(math.radians(60))],
+                               atol=1e-12)
+    assert np.linalg.norm(behind_right) == pytest.approx(1.0)
