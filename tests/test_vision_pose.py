@@ -199,3 +199,40 @@ def test_nees_is_chi2_3_with_hidden_part_sigmas_along_tilted_axes(method_idx):
     a, b = stats.chi2.ppf([0.025, 0.975], 3)
     assert 0.91 <= np.mean((nees >= a) & (nees <= b)) <= 0.99
     assert np.median(widened) > 1.5, np.median(widened)
+
+
+def test_repeated_colours_four_markers_on_one_line_need_the_attitude():
+    """Four of an 8-marker layout's right-hand markers (blue, red, blue, red in a line): planar PnP is undetermined
+    (None without an attitude, where the solver used to fail inside SVD); with the attitude the ground rays fix
+    the position."""
+    cam, layout, p_body, R = setup(markers=8, range_m=100.0)
+    dets = detections(cam, layout, p_body, R, idx=[1, 3, 5, 7])
+    assert estimate_pose(dets, cam, layout) is None
+    fix = estimate_pose(dets, cam, layout, R)
+    assert fix is not None and fix.method == "ground_rays" and fix.n_markers == 4
+    assert np.allclose(fix.p_body_runway_m, p_body, atol=1e-6)
+
+
+@pytest.mark.parametrize("markers", [6, 8])
+def test_refining_the_two_best_identity_hypotheses_gives_the_exhaustive_fix(markers):
+    """With repeated colours the hypotheses are ranked by their unrefined IPPE cost and the best two refined: on
+    random subsets of 4 or more noisy markers from 100 to 400 m, with and without the attitude, the very fix
+    (position and covariance, bit for bit) of refining every hypothesis."""
+    rng = np.random.default_rng(7)
+    checked, errors = 0, []
+    for range_m in (100.0, 200.0, 400.0):
+        cam, layout, p_body, R = setup(markers=markers, range_m=range_m)
+        for trial in range(12):
+            idx = sorted(rng.choice(markers, size=int(rng.integers(4, markers + 1)), replace=False))
+            dets = detections(cam, layout, p_body, R, idx=idx, rng=rng)
+            att = R if trial % 2 else None
+            pruned = estimate_pose(dets, cam, layout, att)
+            every = estimate_pose(dets, cam, layout, att, params=PoseParams(refined_assignments=512))
+            assert (pruned is None) == (every is None), (range_m, idx)
+            if pruned is not None:
+                assert np.array_equal(pruned.p_body_runway_m, every.p_body_runway_m), (range_m, idx)
+                assert np.array_equal(pruned.cov_runway_m2, every.cov_runway_m2)
+                errors.append(float(np.linalg.norm(np.asarray(pruned.p_body_runway_m) - p_body)) / range_m)
+                checked += 1
+    assert checked >= 24
+    assert np.median(errors) < 0.015           # of the range (measured 0.008-0.009; a far wrong identity: 0.22)

@@ -7,7 +7,12 @@ or ``None`` when the geometry does not determine the position.
 * Identities: a detection can only be a layout marker of its colour.  With 6
   or 8 markers colours repeat, so every consistent assignment is solved and
   the one with the smallest weighted reprojection error wins (and, with an
-  attitude, the PnP rotation must agree with it).
+  attitude, the PnP rotation must agree with it).  With 4 or more markers and
+  several assignments, each is first ranked by its unrefined IPPE solutions'
+  weighted reprojection cost; only the ``refined_assignments`` best are refined
+  (the rest too where none of those passes the checks).  A wrong identity
+  reprojects tens to hundreds of pixels off, the refinement moves a right one's
+  cost by a fraction of a pixel: the same fix at a fraction of the work.
 * >= 4 markers: ``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE)`` (two solutions
   of the planar problem, the better reprojection kept), refined with
   ``cv2.solvePnPRefineLM`` and then on the weighted cost (below).
@@ -57,6 +62,7 @@ class PoseParams:
     max_condition: float = 1e12      # information matrices worse than this are under-determined
     attitude_tolerance_deg: float = 10.0  # PnP rotation must agree with a given attitude within this
     max_assignments: int = 512       # cap on identity hypotheses with repeated colours
+    refined_assignments: int = 2     # PnP: hypotheses refined, the best by unrefined cost (>= 1; module docstring)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -166,23 +172,58 @@ def _weighted_refine(*, K, P, uv, w, R_c2w, p_cam, iterations: int = 5):
     return R_c2w, p_cam, res
 
 
-def _solve_pnp(*, K, P, uv, w):
-    """Best IPPE solution refined by LM, then by weighted Gauss-Newton (:func:`_weighted_refine`):
-    (R_cam_to_runway, p_cam_runway, reprojection residuals)."""
+def _ippe(*, K, P, uv) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The two solutions (rvec, tvec, world to camera) of the planar problem, unrefined (IPPE)."""
     obj = P.astype(np.float64).reshape(-1, 1, 3)
     img = uv.astype(np.float64).reshape(-1, 1, 2)
     try:
         n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE)
     except cv2.error:
         return []
+    return list(zip(rvecs[:n], tvecs[:n]))
+
+
+def _camera_pose(rv, tv) -> tuple[np.ndarray, np.ndarray]:
+    """(R_cam_to_runway, p_cam_runway_m) from OpenCV's world-to-camera rvec, tvec."""
+    R_c2w = _rotvec_to_R(rv).T
+    return R_c2w, (-R_c2w @ tv).ravel()
+
+
+def _solve_pnp(*, K, P, uv, w, solutions=None):
+    """Each IPPE solution (``solutions``: those of :func:`_ippe`, computed here if not given) refined by LM,
+    then by weighted Gauss-Newton (:func:`_weighted_refine`): [(R_cam_to_runway, p_cam_runway, residuals)]."""
+    obj = P.astype(np.float64).reshape(-1, 1, 3)
+    img = uv.astype(np.float64).reshape(-1, 1, 2)
     sols = []
-    for rv, tv in zip(rvecs[:n], tvecs[:n]):
+    for rv, tv in (_ippe(K=K, P=P, uv=uv) if solutions is None else solutions):
         rv, tv = cv2.solvePnPRefineLM(obj, img, K, None, rv.copy(), tv.copy())
-        R_w2c = _rotvec_to_R(rv)
-        R_c2w = R_w2c.T
-        p_cam = (-R_c2w @ tv).ravel()
+        R_c2w, p_cam = _camera_pose(rv, tv)
         sols.append(_weighted_refine(K=K, P=P, uv=uv, w=w, R_c2w=R_c2w, p_cam=p_cam))
     return sols
+
+
+def _collinear(P: np.ndarray) -> bool:
+    """Whether ground points (N, 3), z = 0, lie on one line: the smaller singular value of their centred
+    horizontal positions under 1e-6 of the larger (a 4-marker rectangle's is its width)."""
+    s = np.linalg.svd(P[:, :2] - P[:, :2].mean(axis=0), compute_uv=False)
+    return bool(s[1] <= 1e-6 * s[0])
+
+
+def _ranked_assignments(*, combos, P_all, K, uv, w, keep: int):
+    """PnP identity hypotheses in the order to refine them: (combo, its IPPE solutions), the ``keep`` with the
+    lowest unrefined weighted reprojection cost first, then the rest (tried only if none of the first pass).
+    One hypothesis is returned as it is."""
+    if len(combos) <= 1:
+        return [(c, None) for c in combos], len(combos)
+    scored = []
+    for order, combo in enumerate(combos):
+        P = P_all[list(combo)]
+        solutions = _ippe(K=K, P=P, uv=uv)
+        costs = [float(np.sum(w * (_project(K=K, R_cam_to_runway=R, p_cam_runway_m=p, P_runway_m=P) - uv).ravel()
+                              ** 2)) for R, p in (_camera_pose(rv, tv) for rv, tv in solutions)]
+        scored.append((min(costs, default=math.inf), order, combo, solutions))
+    scored.sort(key=lambda item: item[:2])
+    return [(combo, solutions) for _, _, combo, solutions in scored], keep
 
 
 def _ground_rays(camera: PinholeCamera, *, R_c2w, P, uv, w):
@@ -253,10 +294,21 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     if attitude is not None:
         R_att = np.asarray(attitude, dtype=np.float64) @ camera.R_cam_to_body
     best = None
-    for combo in _assignments(dets=dets, layout=layout, limit=params.max_assignments):
-        P = P_all[list(combo)]
-        if n >= 4:
-            for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv, w=w):
+    combos = list(_assignments(dets=dets, layout=layout, limit=params.max_assignments))
+    # planar PnP needs markers off one line; where an assignment puts them on one (four of an 8-marker layout's
+    # one side), only the ground rays with an attitude determine the position
+    on_a_line = [c for c in combos if _collinear(P_all[list(c)])] if n >= 4 else combos
+    if n >= 4:
+        if params.refined_assignments < 1:
+            raise ValueError(f"PoseParams.refined_assignments = {params.refined_assignments}: refine at least one "
+                             f"identity hypothesis (default 2)")
+        ranked, first = _ranked_assignments(combos=[c for c in combos if c not in on_a_line], P_all=P_all, K=K,
+                                            uv=uv, w=w, keep=params.refined_assignments)
+        for rank, (combo, solutions) in enumerate(ranked):
+            if rank == first and best is not None:
+                break                    # a refined hypothesis among the best passed: the rest reproject worse
+            P = P_all[list(combo)]
+            for R_c2w, p_cam, res in _solve_pnp(K=K, P=P, uv=uv, w=w, solutions=solutions):
                 if R_att is not None and _rot_angle_deg(R_c2w, R_att) > params.attitude_tolerance_deg:
                     continue
                 if (p_cam[2] >= 0) or np.any(((P - p_cam) @ R_c2w)[:, 2] <= 0):
@@ -264,7 +316,9 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
                 cost = float(np.sum(w * res.ravel() ** 2))
                 if best is None or cost < best[0]:
                     best = (cost, R_c2w, p_cam, P, "pnp")
-        else:
+    if best is None and R_att is not None:
+        for combo in on_a_line:
+            P = P_all[list(combo)]
             p_cam, res = _ground_rays(camera, R_c2w=R_att, P=P, uv=uv, w=w)
             if p_cam[2] >= 0 or np.any(((P - p_cam) @ R_att)[:, 2] <= 0):
                 continue
