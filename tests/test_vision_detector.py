@@ -1241,3 +1241,47 @@ def test_red_blob_near_the_contrast_floor_must_absorb():
         for found in (detector.detect(paint), off.detect(paint)):
             assert [d.color for d in found] == ["red"]
             assert math.hypot(found[0].u_px - 320.0, found[0].v_px - 240.0) < 0.3
+
+
+def _overexposed_frame(*, with_green: bool) -> np.ndarray:
+    """A gray floor (linear albedo 0.22) with light blue paint (0.08 / 0.40 / 0.60) at (220, 120) and, if
+    ``with_green``, green paint (0.05 / 0.30 / 0.07) at (90, 120), three times over-exposed in linear light: the
+    blue reads cyan, G and B clipped ([134, 254, 253]), the green keeps its B far from the clip ([109, 245, 127]);
+    1 level of noise."""
+    from tests.photo_synth import linear_to_srgb
+
+    H, W = 240, 320
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+    albedo = np.full((H, W, 3), 0.22)
+
+    def disc(cx: float, cy: float) -> np.ndarray:
+        return (xx - cx) ** 2 + ((yy - cy) / 0.8) ** 2 <= 20.0 ** 2
+
+    if with_green:
+        albedo[disc(90, 120)] = (0.05, 0.30, 0.07)
+    albedo[disc(220, 120)] = (0.08, 0.40, 0.60)
+    noise = np.random.default_rng(5).normal(0.0, 1.0, (H, W, 3))
+    return np.clip(linear_to_srgb(np.clip(3.0 * albedo, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
+
+
+def test_cyan_clipped_blob_is_blue_where_a_green_marker_shows_green_paint_does_not_clip_blue():
+    """Over-exposed light blue paint clips G and B alike and its hue (cyan) falls in green's range: read as a second
+    green beside the green marker.  That marker's B stays unclipped under the same exposure, so green paint does not
+    clip B here and the cyan blob is relabelled blue.  Alone in the frame (no green to witness the exposure) it stays
+    green: a cyan-clipped blob alone could be either paint."""
+    import dataclasses
+
+    from vision.detector import MarkerDetector
+    on = MarkerDetector()
+    off = MarkerDetector(params=dataclasses.replace(on.params, blob=dataclasses.replace(
+        on.params.blob, clipped_pair_min_frac=2.0)))
+    both = _overexposed_frame(with_green=True)
+    found, rejected = on.detect_with_rejections(both)
+    by_colour = {d.color: d for d in found}
+    assert sorted(by_colour) == ["blue", "green"] and len(found) == 2
+    assert abs(by_colour["blue"].u_px - 220.5) < 1.0 and abs(by_colour["blue"].v_px - 120.5) < 1.0
+    assert abs(by_colour["green"].u_px - 90.5) < 1.0
+    assert rejected.get("relabelled_clipped") == 1
+    assert sorted(d.color for d in off.detect(both)) == ["green", "green"]
+    alone = on.detect(_overexposed_frame(with_green=False))
+    assert [d.color for d in alone] == ["green"] and abs(alone[0].u_px - 220.5) < 1.0

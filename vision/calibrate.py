@@ -385,7 +385,8 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     two stages that repair large blobs after the masks -- the splits of a passing blob merged with a patch of its
     hue (``SplitParams.merged_min_separation_dn`` and ``merged_min_darkness_separation_dn``) and the search
     relative to the surround around the markers found (``FrameSurroundParams``) -- and the relabelling of green and
-    blue blobs by their channel order (``BlobParams.channel_order_pair``), which hands one colour's detections to
+    blue blobs by their channel order and by their clipping (``BlobParams.channel_order_pair``, which turns both
+    off), which hands one colour's detections to
     the other, and the overlap test (``OverlapParams``), which drops one colour's detection for another's.
 
     The thresholds set the colour masks, which must work at every range; those stages only take blobs of 40 px

@@ -328,6 +328,17 @@ class BlobParams:
                                     # image 40, a blue marker read as green (B ahead in 54 % of its pixels, G in
                                     # 7 %).  Ratios 1.5-2 relabel the same 3 blobs in the ten sets of seeds 0-4, 3
                                     # one fewer (vision/README.md item 15)
+    clip_dn: int = 250              # 8-bit level (range 1-255) from which a channel counts as clipped, for ...
+    clipped_pair_min_frac: float = 0.5  # ... a detection of one colour of channel_order_pair whose pixels have
+                                    # both paints' channels clipped in at least this share (range 0-1; > 1 off):
+                                    # it is relabelled the other where another detection of its colour in the
+                                    # frame has the other paint's channel clipped in at most ...
+    clipped_pair_witness_max_frac: float = 0.1  # ... this share of its pixels (range 0-1; count
+                                    # "relabelled_clipped").  Under that exposure the paint of its colour does not
+                                    # clip the other's channel, so a blob that clips it is the other paint:
+                                    # generator paper sets 0-29, the 6 green detections of blue markers read cyan
+                                    # [126-184, 253-255, 253-255] beside a green marker with no blue pixel clipped;
+                                    # the 3 cyan-clipped green markers had no other green detection (item 19)
 
 
 @dataclass(frozen=True)
@@ -1844,6 +1855,8 @@ class MarkerDetector:
             found = _relabelled_by_channel_order(found, img=img, blobs=blobs, pair=bp.channel_order_pair,
                                                  ratio=bp.channel_order_ratio, min_frac=bp.channel_order_min_frac,
                                                  count=count)
+            found = _relabelled_by_clipping(found, img=img, blobs=blobs, pair=bp.channel_order_pair, params=bp,
+                                            count=count)
         if self.params.fringe.enabled and len(found) > 1:
             fringes = _fringes(found, blobs=blobs, params=self.params.fringe)
             for _ in fringes:
@@ -2254,6 +2267,46 @@ def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarra
                 blobs[id(relabelled)] = blobs.pop(id(d))
                 count("relabelled")
                 d = relabelled
+        out.append(d)
+    return out
+
+
+def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
+                            blobs: dict[int, tuple[int, int, np.ndarray]], pair: tuple[str, ...], params,
+                            count) -> list[MarkerDetection]:
+    """``found`` with a detection of one colour c of ``pair`` given the other colour o where the exposure says
+    so (:attr:`BlobParams.clipped_pair_min_frac`):
+
+        f_both(d) = #{pixels: I_c >= clip and I_o >= clip} / n,    f_o(w) = #{pixels: I_o >= clip} / n
+        relabel d if  f_both(d) >= clipped_pair_min_frac  and  f_o(w) <= clipped_pair_witness_max_frac
+        for another detection w of colour c in the frame (as found, before any relabelling here)
+
+    A paint clips its own channel first; where a marker of colour c leaves the other paint's channel unclipped,
+    c paint elsewhere in the frame does not clip it either, so a blob of c that clips both channels is o paint
+    (over-exposed blue reads cyan, both G and B at 255, and falls in green's hue range).  Where no other
+    detection of c witnesses the exposure nothing changes: a lone cyan-clipped blob is either paint."""
+    if params.clipped_pair_min_frac > 1.0:
+        return found
+    clip = params.clip_dn
+
+    def fractions(d) -> tuple[float, float]:
+        x, y, blob = blobs[id(d)]
+        px = img[y:y + blob.shape[0], x:x + blob.shape[1]][blob > 0]
+        other = pair[1] if d.color == pair[0] else pair[0]
+        own_clip, other_clip = px[:, PAINT_CHANNEL[d.color]] >= clip, px[:, PAINT_CHANNEL[other]] >= clip
+        n = max(len(px), 1)
+        return float(np.count_nonzero(own_clip & other_clip)) / n, float(np.count_nonzero(other_clip)) / n
+
+    frac = {id(d): fractions(d) for d in found if d.color in pair}
+    out = []
+    for d in found:
+        if d.color in pair and frac[id(d)][0] >= params.clipped_pair_min_frac and any(
+                w is not d and w.color == d.color and frac[id(w)][1] <= params.clipped_pair_witness_max_frac
+                for w in found):
+            relabelled = dataclasses.replace(d, color=pair[1] if d.color == pair[0] else pair[0])
+            blobs[id(relabelled)] = blobs.pop(id(d))
+            count("relabelled_clipped")
+            d = relabelled
         out.append(d)
     return out
 
