@@ -131,6 +131,16 @@ def test_camera_gradients_change_brightness_monotonically(rig, cond, sign):
     steps = np.diff(bands) * sign
     assert (steps > 0).all(), bands
     assert abs(bands[-1] - bands[0]) > 0.5
+    # the stated amount: in linear light each row is scaled by 2**(ev * r), r = 0 at the top edge, 1 at the bottom
+    ev = getattr(renderer.pipeline.imaging, f"{cond}_ev")
+    lin_in, lin_out = dec[base.image_rgb].astype(np.float64), dec[out].astype(np.float64)
+    usable = (lin_in > 0.05) & (lin_out > 0.01) & (lin_out < 0.98)     # well above the quantisation, unclipped
+    H_px = out.shape[0]
+    for row in (2, H_px // 4, H_px // 2, 3 * H_px // 4, H_px - 3):
+        ok = usable[row]
+        assert ok.sum() > 100, row
+        measured = np.median(lin_out[row][ok] / lin_in[row][ok])
+        assert measured == pytest.approx(2.0 ** (ev * (row + 0.5) / H_px), rel=0.03), (row, measured)
 
 
 def test_camera_glare_washes_out_the_markings_in_the_sun_reflection():
