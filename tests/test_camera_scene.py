@@ -428,6 +428,11 @@ def test_camera_marker_layout_is_pairs_at_the_edges_in_the_papers_colour_order(n
     assert all(m.diameter_m == runway.marker_diameter_m for m in layout.markers)
 
 
+def _ground_rect(x0_m: float, x1_m: float, y0_m: float, y1_m: float) -> list[tuple[float, float, float]]:
+    """The corners of a runway-frame rectangle on the ground (z = 0), in order around it."""
+    return [(x0_m, y0_m, 0.0), (x1_m, y0_m, 0.0), (x1_m, y1_m, 0.0), (x0_m, y1_m, 0.0)]
+
+
 def _projected_mask(cam, frame, quads_runway_m, *, shape) -> np.ndarray:
     """Pixels inside the projections of flat runway-frame quads (4 x 3 corners each) wholly in front."""
     mask = np.zeros(shape, np.uint8)
@@ -474,12 +479,9 @@ def test_camera_scene_has_textured_asphalt_white_markings_grass_and_sky():
             m = cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
             assert m.sum() > 30 and np.median(drop[m]) >= 45, kind
         half_w, length = sc.runway.width_m / 2, sc.runway.length_m
-        pavement = _projected_mask(cam, frame, [[(0, -half_w, 0), (length, -half_w, 0), (length, half_w, 0),
-                                                 (0, half_w, 0)]], shape=shape)
-        marker_zone = _projected_mask(cam, frame, [[(m.p_runway_m[0] - 4, m.p_runway_m[1] - 4, 0),
-                                                    (m.p_runway_m[0] + 4, m.p_runway_m[1] - 4, 0),
-                                                    (m.p_runway_m[0] + 4, m.p_runway_m[1] + 4, 0),
-                                                    (m.p_runway_m[0] - 4, m.p_runway_m[1] + 4, 0)]
+        pavement = _projected_mask(cam, frame, [_ground_rect(0, length, -half_w, half_w)], shape=shape)
+        marker_zone = _projected_mask(cam, frame, [_ground_rect(m.p_runway_m[0] - 4, m.p_runway_m[0] + 4,
+                                                                m.p_runway_m[1] - 4, m.p_runway_m[1] + 4)
                                                    for m in layout.markers], shape=shape)
         asphalt = cv2.erode((pavement & ~painted & ~marker_zone).astype(np.uint8),
                             np.ones((9, 9), np.uint8)).astype(bool)
@@ -489,8 +491,7 @@ def test_camera_scene_has_textured_asphalt_white_markings_grass_and_sky():
         assert px.std(axis=0).min() > 6.0                             # textured (measured 8.9-9.0 levels)
         # asphalt_grain = 0 leaves only the faint large-scale tint (measured 2.9-4.8): the grain is the rest
         assert np.all(px.std(axis=0) > 1.5 * flat_bare[asphalt].std(axis=0))
-        grass = _projected_mask(cam, frame, [[(0, half_w + 8, 0), (60, half_w + 8, 0), (60, half_w + 40, 0),
-                                              (0, half_w + 40, 0)]], shape=shape)
+        grass = _projected_mask(cam, frame, [_ground_rect(0, 60, half_w + 8, half_w + 40)], shape=shape)
         g = bare[grass].mean(axis=0)
         assert grass.sum() > 1000 and g[1] > g[0] + 10 and g[1] > g[2] + 20
         horizon_v = cam.project(np.array([[20000.0, 0.0, 0.0]]), R_cam_to_runway=frame.R_cam_to_runway,

@@ -2242,6 +2242,26 @@ def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, t
 PAINT_CHANNEL = {"red": 0, "green": 1, "blue": 2}   # RGB index of the channel a paint of that colour reflects most
 
 
+def _pair_other(pair: tuple[str, ...], color: str) -> str:
+    """The colour of ``pair`` that is not ``color``."""
+    return pair[1] if color == pair[0] else pair[0]
+
+
+def _blob_pixels(d: MarkerDetection, *, img: np.ndarray, blobs: dict[int, tuple[int, int, np.ndarray]]) -> np.ndarray:
+    """(n, 3) the pixels of ``img`` under detection ``d``'s blob (``blobs``: id -> (x, y, 0/1 pixels))."""
+    x, y, blob = blobs[id(d)]
+    return img[y:y + blob.shape[0], x:x + blob.shape[1]][blob > 0]
+
+
+def _relabelled(d: MarkerDetection, *, color: str, blobs: dict[int, tuple[int, int, np.ndarray]], count,
+                why: str) -> MarkerDetection:
+    """``d`` as a detection of ``color``, its blob moved to the new detection's id in ``blobs``; counted as ``why``."""
+    relabelled = dataclasses.replace(d, color=color)
+    blobs[id(relabelled)] = blobs.pop(id(d))
+    count(why)
+    return relabelled
+
+
 def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarray,
                                  blobs: dict[int, tuple[int, int, np.ndarray]], pair: tuple[str, ...], ratio: float,
                                  min_frac: float, count) -> list[MarkerDetection]:
@@ -2257,16 +2277,12 @@ def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarra
     out = []
     for d in found:
         if d.color in pair:
-            other = pair[1] if d.color == pair[0] else pair[0]
-            x, y, blob = blobs[id(d)]
-            px = img[y:y + blob.shape[0], x:x + blob.shape[1]][blob > 0]
+            other = _pair_other(pair, d.color)
+            px = _blob_pixels(d, img=img, blobs=blobs)
             lead = px[:, PAINT_CHANNEL[d.color]].astype(np.int16) - px[:, PAINT_CHANNEL[other]]
             n_own, n_other = int(np.count_nonzero(lead > 0)), int(np.count_nonzero(lead < 0))
             if n_other >= ratio * n_own and n_other >= min_frac * lead.size:
-                relabelled = dataclasses.replace(d, color=other)
-                blobs[id(relabelled)] = blobs.pop(id(d))
-                count("relabelled")
-                d = relabelled
+                d = _relabelled(d, color=other, blobs=blobs, count=count, why="relabelled")
         out.append(d)
     return out
 
@@ -2285,28 +2301,24 @@ def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
     c paint elsewhere in the frame does not clip it either, so a blob of c that clips both channels is o paint
     (over-exposed blue reads cyan, both G and B at 255, and falls in green's hue range).  Where no other
     detection of c witnesses the exposure nothing changes: a lone cyan-clipped blob is either paint."""
-    if params.clipped_pair_min_frac > 1.0:
+    paired = [c for c in pair if sum(d.color == c for d in found) >= 2]   # a witness needs a second of its colour
+    if params.clipped_pair_min_frac > 1.0 or not paired:
         return found
-    clip = params.clip_dn
 
     def fractions(d) -> tuple[float, float]:
-        x, y, blob = blobs[id(d)]
-        px = img[y:y + blob.shape[0], x:x + blob.shape[1]][blob > 0]
-        other = pair[1] if d.color == pair[0] else pair[0]
-        own_clip, other_clip = px[:, PAINT_CHANNEL[d.color]] >= clip, px[:, PAINT_CHANNEL[other]] >= clip
+        px = _blob_pixels(d, img=img, blobs=blobs)
+        own_clip = px[:, PAINT_CHANNEL[d.color]] >= params.clip_dn
+        other_clip = px[:, PAINT_CHANNEL[_pair_other(pair, d.color)]] >= params.clip_dn
         n = max(len(px), 1)
         return float(np.count_nonzero(own_clip & other_clip)) / n, float(np.count_nonzero(other_clip)) / n
 
-    frac = {id(d): fractions(d) for d in found if d.color in pair}
+    frac = {id(d): fractions(d) for d in found if d.color in paired}
     out = []
     for d in found:
-        if d.color in pair and frac[id(d)][0] >= params.clipped_pair_min_frac and any(
+        if d.color in paired and frac[id(d)][0] >= params.clipped_pair_min_frac and any(
                 w is not d and w.color == d.color and frac[id(w)][1] <= params.clipped_pair_witness_max_frac
                 for w in found):
-            relabelled = dataclasses.replace(d, color=pair[1] if d.color == pair[0] else pair[0])
-            blobs[id(relabelled)] = blobs.pop(id(d))
-            count("relabelled_clipped")
-            d = relabelled
+            d = _relabelled(d, color=_pair_other(pair, d.color), blobs=blobs, count=count, why="relabelled_clipped")
         out.append(d)
     return out
 

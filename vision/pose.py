@@ -64,6 +64,16 @@ class PoseParams:
     max_assignments: int = 512       # cap on identity hypotheses with repeated colours
     refined_assignments: int = 2     # PnP: hypotheses refined, the best by unrefined cost (>= 1; module docstring)
 
+    def __post_init__(self):
+        if self.refined_assignments < 1:
+            raise ValueError(f"PoseParams.refined_assignments = {self.refined_assignments}: refine at least one "
+                             f"identity hypothesis (default 2)")
+
+
+def _weighted_cost(w: np.ndarray, res: np.ndarray) -> float:
+    """sum w r^2 over the residuals ``res`` ((N, 2) pixels, flattened as the weights ``w``)."""
+    return float(np.sum(w * res.ravel() ** 2))
+
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0.0]])
@@ -156,7 +166,7 @@ def _weighted_refine(*, K, P, uv, w, R_c2w, p_cam, iterations: int = 5):
     minimises the unweighted cost: where one marker's centre is far less certain than the others' (a hidden
     part), the weighted minimum is the estimate whose covariance :func:`estimate_pose` reports."""
     res = _project(K=K, R_cam_to_runway=R_c2w, p_cam_runway_m=p_cam, P_runway_m=P) - uv
-    cost = float(np.sum(w * res.ravel() ** 2))
+    cost = _weighted_cost(w, res)
     for _ in range(iterations):
         J = _jacobian(K=K, R0=R_c2w, p0=p_cam, P=P, with_rotation=True)
         try:
@@ -165,7 +175,7 @@ def _weighted_refine(*, K, P, uv, w, R_c2w, p_cam, iterations: int = 5):
             break
         R_new, p_new = _rotvec_to_R(step[:3]) @ R_c2w, p_cam + step[3:]
         res_new = _project(K=K, R_cam_to_runway=R_new, p_cam_runway_m=p_new, P_runway_m=P) - uv
-        cost_new = float(np.sum(w * res_new.ravel() ** 2))
+        cost_new = _weighted_cost(w, res_new)
         if not cost_new < cost:
             break
         R_c2w, p_cam, res, cost = R_new, p_new, res_new, cost_new
@@ -219,8 +229,8 @@ def _ranked_assignments(*, combos, P_all, K, uv, w, keep: int):
     for order, combo in enumerate(combos):
         P = P_all[list(combo)]
         solutions = _ippe(K=K, P=P, uv=uv)
-        costs = [float(np.sum(w * (_project(K=K, R_cam_to_runway=R, p_cam_runway_m=p, P_runway_m=P) - uv).ravel()
-                              ** 2)) for R, p in (_camera_pose(rv, tv) for rv, tv in solutions)]
+        costs = [_weighted_cost(w, _project(K=K, R_cam_to_runway=R, p_cam_runway_m=p, P_runway_m=P) - uv)
+                 for R, p in (_camera_pose(rv, tv) for rv, tv in solutions)]
         scored.append((min(costs, default=math.inf), order, combo, solutions))
     scored.sort(key=lambda item: item[:2])
     return [(combo, solutions) for _, _, combo, solutions in scored], keep
@@ -297,13 +307,12 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
     combos = list(_assignments(dets=dets, layout=layout, limit=params.max_assignments))
     # planar PnP needs markers off one line; where an assignment puts them on one (four of an 8-marker layout's
     # one side), only the ground rays with an attitude determine the position
-    on_a_line = [c for c in combos if _collinear(P_all[list(c)])] if n >= 4 else combos
+    on_a_line, planar = [], []
+    for c in combos:
+        (on_a_line if n < 4 or _collinear(P_all[list(c)]) else planar).append(c)
     if n >= 4:
-        if params.refined_assignments < 1:
-            raise ValueError(f"PoseParams.refined_assignments = {params.refined_assignments}: refine at least one "
-                             f"identity hypothesis (default 2)")
-        ranked, first = _ranked_assignments(combos=[c for c in combos if c not in on_a_line], P_all=P_all, K=K,
-                                            uv=uv, w=w, keep=params.refined_assignments)
+        ranked, first = _ranked_assignments(combos=planar, P_all=P_all, K=K, uv=uv, w=w,
+                                            keep=params.refined_assignments)
         for rank, (combo, solutions) in enumerate(ranked):
             if rank == first and best is not None:
                 break                    # a refined hypothesis among the best passed: the rest reproject worse
@@ -313,7 +322,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
                     continue
                 if (p_cam[2] >= 0) or np.any(((P - p_cam) @ R_c2w)[:, 2] <= 0):
                     continue  # camera below the ground or markers behind it
-                cost = float(np.sum(w * res.ravel() ** 2))
+                cost = _weighted_cost(w, res)
                 if best is None or cost < best[0]:
                     best = (cost, R_c2w, p_cam, P, "pnp")
     if best is None and R_att is not None:
@@ -322,7 +331,7 @@ def estimate_pose(detections: list[MarkerDetection], camera: PinholeCamera, layo
             p_cam, res = _ground_rays(camera, R_c2w=R_att, P=P, uv=uv, w=w)
             if p_cam[2] >= 0 or np.any(((P - p_cam) @ R_att)[:, 2] <= 0):
                 continue
-            cost = float(np.sum(w * res.ravel() ** 2))
+            cost = _weighted_cost(w, res)
             if best is None or cost < best[0]:
                 best = (cost, R_att, p_cam, P, "ground_rays")
     if best is None:

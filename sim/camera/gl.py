@@ -56,12 +56,13 @@ def select_platform() -> str:
     chosen = os.environ.get("PYOPENGL_PLATFORM")
     if chosen:
         return chosen
-    egl_problem = egl_failure() if ctypes.util.find_library("EGL") else "libEGL is not installed"
-    if egl_problem is None:
+    libegl = ctypes.util.find_library("EGL")
+    egl_problem = egl_failure(libegl) if libegl else None
+    if libegl and egl_problem is None:
         chosen = "egl"
     elif ctypes.util.find_library("OSMesa"):
         chosen = "osmesa"
-    elif egl_problem == "libEGL is not installed":
+    elif not libegl:
         raise RenderError(f"no headless OpenGL library found (neither libEGL nor libOSMesa); {INSTALL_HINT}")
     else:
         raise RenderError(f"EGL cannot open an OpenGL context ({egl_problem}) and libOSMesa, the fallback, is not "
@@ -78,8 +79,8 @@ _EGL = {"NONE": 0x3038, "SURFACE_TYPE": 0x3033, "PBUFFER_BIT": 0x0001, "BLUE_SIZ
         "CONTEXT_OPENGL_CORE_PROFILE_BIT": 0x0001, "PLATFORM_DEVICE_EXT": 0x313F}
 
 
-def egl_failure() -> str | None:
-    """Why EGL cannot give pyrender its context, or None where it can.
+def egl_failure(library: str = "libEGL.so.1") -> str | None:
+    """Why EGL (``library``, a name ctypes loads) cannot give pyrender its context, or None where it can.
 
     Makes, with ctypes and before PyOpenGL is imported (PyOpenGL fixes its platform at its first import), what
     pyrender 0.1.45's ``EGLPlatform.init_context`` makes: the first device's display (``eglQueryDevicesEXT``,
@@ -89,7 +90,7 @@ def egl_failure() -> str | None:
     fails here instead of inside pyrender, so that OSMesa can be used instead.
     """
     try:
-        lib = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        lib = ctypes.CDLL(library)
     except OSError as exc:
         return f"libEGL could not be loaded: {exc}"
     vp, i32 = ctypes.c_void_p, ctypes.c_int32
