@@ -414,13 +414,15 @@ class SplitParams:
                                     # false parts had 2.7-3.5 px, the markers 4.9 px and up)
     min_score: float = 0.5          # 0-1: a passing part's MarkerDetection.score at least this (its shape and
                                     # contrast; false parts 0.21-0.49 but for two, markers 0.55-0.87 but for two)
-    merged_min_separation_dn: float = 40.0  # chroma levels (0-255; inf: off): a blob that passed is split too
+    merged_min_separation_dn: float = 30.0  # chroma levels (0-255; inf: off): a blob that passed is split too
                                     # where the means of its two Otsu classes lie this far apart ... (vision/README.md,
                                     # Detector item 12; the calibration scores the masks without it)
-    merged_min_offset_major_frac: float = 0.5  # ... and the upper class's centroid lies this many of the blob's
+    merged_min_offset_major_frac: float = 0.4  # ... and the upper class's centroid lies this many of the blob's
                                     # semi-majors from its centre: a marker merged with a weaker patch of its
                                     # hue (seed 0 paper set: merged blobs 41-79 levels and 0.59-0.80; markers:
-                                    # 1 of 1140 both)
+                                    # 1 of 1140 both; paper sets 5-29: 16 more merged blobs at 31-39 levels or
+                                    # 0.45-0.49, a tinted occluder box with the marker's visible part; at 0.3 a
+                                    # marker is lost: item 12, twenty-seventh session)
     merged_min_darkness_separation_dn: float = 50.0  # min-channel levels (0-255; inf: off): a blob that passed
                                     # and was not split by chroma is split by its min channel (paint absorbs: the
                                     # darker class is the marker) where the two classes' means lie this far apart ...
