@@ -512,6 +512,27 @@ def test_overexposed_blue_clipped_toward_cyan_is_blue_not_green():
             assert [d.color for d in without.detect(img)] == ["green"]      # hue 128-131: the green growth range
 
 
+def test_cyan_blob_whose_blue_leads_in_1_25_to_2_times_the_pixels_that_green_does_is_blue():
+    """BlobParams.channel_order_ratio 1.25 (twice until the twenty-seventh session): a cyan-clipped disc whose B
+    leads G by one level (noise 2 DN) has B ahead in 1.8-1.9 times as many of its pixels as G (measured: 728-740
+    against 378-404 of 1298-1303): blue at 1.25, green at 2.  The same disc with G ahead, or with neither ahead
+    (both 252), stays green."""
+    import dataclasses
+
+    from vision.detector import BlobParams, DetectorParams, MarkerDetector
+    assert BlobParams().channel_order_ratio == 1.25
+    ratio_2 = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
+        BlobParams(), channel_order_ratio=2.0)))
+    for seed in range(3):
+        for rgb, colour, colour_at_2 in (((160, 251, 252), "blue", "green"), ((160, 252, 251), "green", "green"),
+                                         ((160, 252, 252), "green", "green")):
+            img = _clipped_disc(rgb=rgb, seed=seed)
+            dets = MarkerDetector().detect(img)
+            assert [d.color for d in dets] == [colour], (rgb, seed, dets)
+            assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.3
+            assert [d.color for d in ratio_2.detect(img)] == [colour_at_2], (rgb, seed)
+
+
 def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
     """A red marker on a red ghost's flank: the calibrated mask holds both as one blob, which fails the shape
     and contrast tests; split at the Otsu level of its own chroma (SplitParams), the marker is found where it
@@ -575,6 +596,29 @@ def test_marker_merged_with_a_paler_patch_of_its_hue_is_its_darker_part():
         merged = without.detect(img)
         assert [d.color for d in merged] == ["green"] and merged[0].source == "blob"
         assert math.hypot(merged[0].u_px - 352.0, merged[0].v_px - 250.0) > 20.0
+
+
+def test_darker_part_at_35_to_50_levels_of_min_channel_separation_is_the_marker():
+    """SplitParams.merged_min_darkness_separation_dn 35 (50 until the twenty-seventh session): the pale green
+    marker touching a greenish box whose min-channel classes lie 42 levels apart (measured; chroma classes 16
+    apart) is its darker part at 35, the merged blob at 50; with the box 34 levels off the disc, neither splits."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    params = DetectorParams()
+    assert params.split.merged_min_darkness_separation_dn == 35.0
+    at_50 = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(
+        params.split, merged_min_darkness_separation_dn=50.0)))
+    for seed in range(3):
+        img = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(138.0, 188.0, 150.0))
+        dets = MarkerDetector().detect(img)
+        # measured: (352.2, 250.0), semi-major 14.2 px, against the merged blob's (327.2, 241.5) and 39.2 px
+        assert [(d.color, d.source) for d in dets] == [("green", "merged")], dets
+        assert math.hypot(dets[0].u_px - 352.0, dets[0].v_px - 250.0) < 0.6
+        merged = at_50.detect(img)
+        assert [(d.color, d.source) for d in merged] == [("green", "blob")] and merged[0].radius_px > 35.0, merged
+        closer = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(130.0, 185.0, 145.0))
+        assert [d.source for d in MarkerDetector().detect(closer)] == ["blob"]
 
 
 def test_shadowed_marker_whose_lit_side_clips_is_not_split_by_its_min_channel():

@@ -320,14 +320,16 @@ class BlobParams:
                                     # (green paint's G at least its B, blue paint's B at least its G: generator
                                     # hues 108-150 and 205-232 deg; a gain, a clip or a white veil keeps the
                                     # order): a detection of one whose blob has the other's channel ahead in ...
-    channel_order_ratio: float = 2.0  # ... at least this many times as many pixels as its own (range 1-10) ...
+    channel_order_ratio: float = 1.25  # ... at least this many times as many pixels as its own (range 1-10) ...
     channel_order_min_frac: float = 0.2  # ... and in at least this share of its pixels (range 0-1) is relabelled
                                     # the other (count "relabelled"; () off).  Under high exposure both paints
                                     # clip toward cyan (180 deg), between the calibrated hue ranges, where the
                                     # loose ranges of hysteresis growth meet: bench_detector paper set seed 0
                                     # image 40, a blue marker read as green (B ahead in 54 % of its pixels, G in
                                     # 7 %).  Ratios 1.5-2 relabel the same 3 blobs in the ten sets of seeds 0-4, 3
-                                    # one fewer (vision/README.md item 15)
+                                    # one fewer; on the sets 0-29, 1.5 one more and 1.25 two more, each a blue
+                                    # marker whose blob's rim (G ahead over an olive floor) outvoted its core at 2
+                                    # (vision/README.md item 15)
     clip_dn: int = 250              # 8-bit level (range 1-255) from which a channel counts as clipped, for ...
     clipped_pair_min_frac: float = 0.5  # ... a detection of one colour of channel_order_pair whose pixels have
                                     # both paints' channels clipped in at least this share (range 0-1; > 1 off):
@@ -423,7 +425,7 @@ class SplitParams:
                                     # 1 of 1140 both; paper sets 5-29: 16 more merged blobs at 31-39 levels or
                                     # 0.45-0.49, a tinted occluder box with the marker's visible part; at 0.3 a
                                     # marker is lost: item 12, twenty-seventh session)
-    merged_min_darkness_separation_dn: float = 50.0  # min-channel levels (0-255; inf: off): a blob that passed
+    merged_min_darkness_separation_dn: float = 35.0  # min-channel levels (0-255; inf: off): a blob that passed
                                     # and was not split by chroma is split by its min channel (paint absorbs: the
                                     # darker class is the marker) where the two classes' means lie this far apart ...
     merged_min_darkness_offset_major_frac: float = 0.5  # ... and the darker class's centroid lies this many of the
@@ -433,7 +435,8 @@ class SplitParams:
                                     # and its shadowed side is then the darker class).  Paper sets 0-9: 4 merged
                                     # blobs -> their markers, 2 centres closer, none worse (without the clip limit
                                     # one shadowed blue marker's centre 1.5 -> 18.6 px); 50-60 levels and 0.5-0.6
-                                    # gave the same (vision/README.md, Detector item 12)
+                                    # gave the same; 35 levels (was 50; 25 the same) one more on the sets 0-29, an
+                                    # occluder box at 38 levels (vision/README.md, Detector item 12)
 
 
 @dataclass(frozen=True)
