@@ -416,16 +416,15 @@ class SplitParams:
                                     # false parts had 2.7-3.5 px, the markers 4.9 px and up)
     min_score: float = 0.5          # 0-1: a passing part's MarkerDetection.score at least this (its shape and
                                     # contrast; false parts 0.21-0.49 but for two, markers 0.55-0.87 but for two)
-    merged_min_separation_dn: float = 30.0  # chroma levels (0-255; inf: off): a blob that passed is split too
+    merged_min_separation_dn: float = 40.0  # chroma levels (0-255; inf: off): a blob that passed is split too
                                     # where the means of its two Otsu classes lie this far apart ... (vision/README.md,
                                     # Detector item 12; the calibration scores the masks without it)
-    merged_min_offset_major_frac: float = 0.4  # ... and the upper class's centroid lies this many of the blob's
+    merged_min_offset_major_frac: float = 0.5  # ... and the upper class's centroid lies this many of the blob's
                                     # semi-majors from its centre: a marker merged with a weaker patch of its
                                     # hue (seed 0 paper set: merged blobs 41-79 levels and 0.59-0.80; markers:
-                                    # 1 of 1140 both; paper sets 5-29: 16 more merged blobs at 31-39 levels or
-                                    # 0.45-0.49, a tinted occluder box with the marker's visible part; at 0.3 a
-                                    # marker is lost: item 12, twenty-seventh session)
-    merged_min_darkness_separation_dn: float = 35.0  # min-channel levels (0-255; inf: off): a blob that passed
+                                    # 1 of 1140 both; 30 levels, tried in the twenty-seventh session, moved 19 found
+                                    # markers 4-20 px farther off their centres on the paper sets 0-29: item 12)
+    merged_min_darkness_separation_dn: float = 40.0  # min-channel levels (0-255; inf: off): a blob that passed
                                     # and was not split by chroma is split by its min channel (paint absorbs: the
                                     # darker class is the marker) where the two classes' means lie this far apart ...
     merged_min_darkness_offset_major_frac: float = 0.5  # ... and the darker class's centroid lies this many of the
@@ -435,8 +434,10 @@ class SplitParams:
                                     # and its shadowed side is then the darker class).  Paper sets 0-9: 4 merged
                                     # blobs -> their markers, 2 centres closer, none worse (without the clip limit
                                     # one shadowed blue marker's centre 1.5 -> 18.6 px); 50-60 levels and 0.5-0.6
-                                    # gave the same; 35 levels (was 50; 25 the same) one more on the sets 0-29, an
-                                    # occluder box at 38 levels (vision/README.md, Detector item 12)
+                                    # gave the same.  Twenty-seventh session, 40 levels (was 50): occluder boxes at
+                                    # 44-49 levels on the paper sets 5-29; at 35 an unoccluded blue marker (36.7
+                                    # levels, 0.505) lost its centre, 0.8 -> 16 px, and a limit of 0.6 semi-majors
+                                    # instead unsplit a red one at 0.5-0.6 (vision/README.md, Detector item 12)
 
 
 @dataclass(frozen=True)
