@@ -1858,11 +1858,8 @@ class MarkerDetector:
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             self._test_contours(mask, origin=origin, test=test_or_split, color=color, reject=count)
         if bp.channel_order_pair:
-            found = _relabelled_by_channel_order(found, img=img, blobs=blobs, pair=bp.channel_order_pair,
-                                                 ratio=bp.channel_order_ratio, min_frac=bp.channel_order_min_frac,
-                                                 count=count)
-            found = _relabelled_by_clipping(found, img=img, blobs=blobs, pair=bp.channel_order_pair, params=bp,
-                                            count=count)
+            found = _relabelled_by_channel_order(found, img=img, blobs=blobs, params=bp, count=count)
+            found = _relabelled_by_clipping(found, img=img, blobs=blobs, params=bp, count=count)
         if self.params.fringe.enabled and len(found) > 1:
             fringes = _fringes(found, blobs=blobs, params=self.params.fringe)
             for _ in fringes:
@@ -2269,17 +2266,18 @@ def _relabelled(d: MarkerDetection, *, color: str, blobs: dict[int, tuple[int, i
 
 
 def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarray,
-                                 blobs: dict[int, tuple[int, int, np.ndarray]], pair: tuple[str, ...], ratio: float,
-                                 min_frac: float, count) -> list[MarkerDetection]:
-    """``found`` with each detection of one colour of ``pair`` given the other colour where its blob's pixels
-    say so (:attr:`BlobParams.channel_order_pair`):
+                                 blobs: dict[int, tuple[int, int, np.ndarray]], params: BlobParams,
+                                 count) -> list[MarkerDetection]:
+    """``found`` with each detection of one colour of ``pair`` (:attr:`BlobParams.channel_order_pair`) given the
+    other colour where its blob's pixels say so:
 
         n_own = #{pixels: I_own > I_other},   n_other = #{pixels: I_other > I_own},   relabel if
-        n_other >= ratio n_own  and  n_other >= min_frac n
+        n_other >= channel_order_ratio n_own  and  n_other >= channel_order_min_frac n
 
     with I_own, I_other the two colours' own channels (PAINT_CHANNEL) and n the blob's pixels.  Pixels where
     the two are equal (both clipped) vote for neither.  ``blobs`` maps each detection's id to its blob (x, y,
     pixels) in ``img``'s coordinates and holds the relabelled ones instead; ``count`` counts each as "relabelled"."""
+    pair = params.channel_order_pair
     out = []
     for d in found:
         if d.color in pair:
@@ -2287,17 +2285,17 @@ def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarra
             px = _blob_pixels(d, img=img, blobs=blobs)
             lead = px[:, PAINT_CHANNEL[d.color]].astype(np.int16) - px[:, PAINT_CHANNEL[other]]
             n_own, n_other = int(np.count_nonzero(lead > 0)), int(np.count_nonzero(lead < 0))
-            if n_other >= ratio * n_own and n_other >= min_frac * lead.size:
+            if n_other >= params.channel_order_ratio * n_own and n_other >= params.channel_order_min_frac * lead.size:
                 d = _relabelled(d, color=other, blobs=blobs, count=count, why="relabelled")
         out.append(d)
     return out
 
 
 def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
-                            blobs: dict[int, tuple[int, int, np.ndarray]], pair: tuple[str, ...], params,
+                            blobs: dict[int, tuple[int, int, np.ndarray]], params: BlobParams,
                             count) -> list[MarkerDetection]:
-    """``found`` with a detection of one colour c of ``pair`` given the other colour o where the exposure says
-    so (:attr:`BlobParams.clipped_pair_min_frac`):
+    """``found`` with a detection of one colour c of ``pair`` (:attr:`BlobParams.channel_order_pair`) given the
+    other colour o where the exposure says so (:attr:`BlobParams.clipped_pair_min_frac`):
 
         f_both(d) = #{pixels: I_c >= clip and I_o >= clip} / n,    f_o(w) = #{pixels: I_o >= clip} / n
         relabel d if  f_both(d) >= clipped_pair_min_frac  and  f_o(w) <= clipped_pair_witness_max_frac
@@ -2307,6 +2305,7 @@ def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
     c paint elsewhere in the frame does not clip it either, so a blob of c that clips both channels is o paint
     (over-exposed blue reads cyan, both G and B at 255, and falls in green's hue range).  Where no other
     detection of c witnesses the exposure nothing changes: a lone cyan-clipped blob is either paint."""
+    pair = params.channel_order_pair
     paired = [c for c in pair if sum(d.color == c for d in found) >= 2]   # a witness needs a second of its colour
     if params.clipped_pair_min_frac > 1.0 or not paired:
         return found
