@@ -946,6 +946,62 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
             assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 18.0, d
 
 
+
+def _ghost_tinted_frame(*, shape: str) -> np.ndarray:
+    """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and a patch of blue paint (albedo 0.04 / 0.10
+    / 0.35) at (210, 110), a ``"disc"`` (a ground disc of radius 20 px seen at 49 degrees) or a ``"triangle"``
+    (equilateral, 34 px to its corners), under a soft disc of red lens-flare light (+0.2 x (1, 0.15, 0.08), radius
+    45 px, the generator's ghost colour) centred on the patch, in linear light; 1 level of noise.  The ghost turns
+    the paint's pixel hue purple (194 on the 0-255 scale, past blue's calibrated range) and tints the patch's ring
+    as much as the patch against the frame's 120 px surround."""
+    import cv2
+
+    from tests.photo_synth import linear_to_srgb
+
+    H, W = 240, 320
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+    albedo = np.full((H, W, 3), 0.22)
+    albedo[(xx - 80) ** 2 + ((yy - 170) / 0.75) ** 2 <= 18.0 ** 2] = (0.45, 0.04, 0.04)
+    if shape == "disc":
+        patch = (xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 20.0 ** 2
+    else:
+        corners = [(210 + 34 * math.cos(t), 110 + 34 * math.sin(t))
+                   for t in (-math.pi / 2, math.pi / 6, 5 * math.pi / 6)]
+        patch = cv2.fillPoly(np.zeros((H, W), np.uint8), [np.array(corners, np.int32)], 1) > 0
+    albedo[patch] = (0.04, 0.10, 0.35)
+    ghost = 0.2 / (1.0 + np.exp(np.minimum((np.hypot(xx - 210, yy - 110) - 45.0) / 5.0, 50.0)))
+    linear = albedo + ghost[..., None] * np.array([1.0, 0.15, 0.08])
+    noise = np.random.default_rng(5).normal(0.0, 1.0, (H, W, 3))
+    return np.clip(linear_to_srgb(np.clip(linear, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
+
+
+def test_frame_surround_takes_an_elliptical_blob_whose_ring_a_ghost_tints_as_well():
+    """A lens-flare ghost over a marker tints its ring too, against the frame's surround: the blob of d stands less
+    than twice its ring's chroma (FrameSurroundParams.min_ring_ratio).  An elliptical outline needs 1.3 times only
+    (elliptical_min_ring_ratio), a triangle of the same paint (a region's edge, not a disc) still twice."""
+    import dataclasses
+
+    from vision.detector import MarkerDetector
+    default = MarkerDetector()
+    fp = default.params.frame_surround
+    two = MarkerDetector(params=dataclasses.replace(default.params, frame_surround=dataclasses.replace(
+        fp, elliptical_min_ring_ratio=fp.min_ring_ratio, veiled=dataclasses.replace(
+            fp.veiled, elliptical_min_own_ratio=fp.veiled.min_own_ratio))))
+    any_shape = MarkerDetector(params=dataclasses.replace(default.params, frame_surround=dataclasses.replace(
+        fp, min_ring_ratio=fp.elliptical_min_ring_ratio)))
+    for shape in ("disc", "triangle"):
+        img = _ghost_tinted_frame(shape=shape)
+        blues = {name: [d for d in det.detect(img) if d.color == "blue"]
+                 for name, det in (("default", default), ("two", two), ("any_shape", any_shape))}
+        assert blues["two"] == [], blues                   # the colour masks miss it (its hue) and the ratio of 2
+        (d,) = blues["any_shape"]                          # the ring ratio of 1.3 alone takes either shape
+        assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
+        if shape == "disc":
+            (d,) = blues["default"]                        # measured at (210.5, 110.5), the disc's centre
+            assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
+        else:
+            assert blues["default"] == [], blues
+
 def _ellipse_blob(*, centre: tuple[int, int], axes: tuple[int, int], angle_deg: float = 0.0,
                   canvas: tuple[int, int] = (200, 320)) -> tuple[int, int, np.ndarray]:
     """(x, y, 0/1 pixels) of a filled ellipse's bounding-box crop on a canvas, as the detector keeps a blob."""

@@ -565,8 +565,9 @@ class VeiledPaintParams:
       threshold and the colour's hue (the sign of its channels is not asked: paint on a near-white veiled
       ground is darker in every channel);
     - the blob is more colourful than its ring in its own sRGB chroma (max - min): ``min_own_excess_dn`` above
-      the ring's median and ``min_own_ratio`` times it, and ``min_own_over_ring_q75_dn`` above the ring's 75th
-      percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful as the blob);
+      the ring's median and ``min_own_ratio`` times it (``elliptical_min_own_ratio`` where its outline is an
+      ellipse: :func:`elliptical_outline`), and ``min_own_over_ring_q75_dn`` above the ring's
+      75th percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful as the blob);
     - it absorbs: the median of min(R, G, B) ``min_absorbed_dn`` below the ring's (an additive ghost only lifts);
     - but little: that median at least ``min_brightness_ratio`` of the ring's (light added over paint and ground
       alike brings their min channels together; dark painted boxes of the marker's hue, unveiled, read
@@ -588,6 +589,8 @@ class VeiledPaintParams:
     min_local_chroma_k: float = 1.0     # chroma of d_loc at least this many times the pixel threshold (range 0-10)
     min_own_excess_dn: float = 8.0      # 8-bit levels (range 0-255): the blob's median sRGB chroma above the ring's ...
     min_own_ratio: float = 2.0          # ... and at least this many times it (range 1-10) ...
+    elliptical_min_own_ratio: float = 1.3   # ... or this many, where the blob's outline is an ellipse (range 1-10;
+                                    # min_own_ratio: off; vision/README.md, Detector item 14)
     min_own_over_ring_q75_dn: float = 3.0   # ... and this far above the ring's 75th percentile (range -255-255)
     min_absorbed_dn: float = 4.0        # 8-bit levels (range 0-255): the min channel's median this far below the ring's
     min_brightness_ratio: float = 0.7   # ... but at least this fraction of it (range 0-1)
@@ -613,7 +616,10 @@ class FrameSurroundParams:
     a ring of ``ring_px`` around them: their mean chroma of d at least ``min_chroma_k`` times the threshold,
     ``min_ring_contrast_k`` times it above the ring's mean and ``min_ring_ratio`` times the ring's mean (the
     surround's median follows a large tinted region such as grass only in part, so its edges leave weaker,
-    ragged blobs with a tinted ring).  Of a colour's passing blobs the one of most chroma is kept, one per colour.
+    ragged blobs with a tinted ring); ``elliptical_min_ring_ratio`` times it where the blob's outline is an
+    ellipse (:func:`elliptical_outline`): a region's edge is not, while paint under a lens-flare ghost or halo
+    lies on a floor that the ghost tints too, against the 120 px surround.  Of a colour's passing blobs the one
+    of most chroma is kept, one per colour.
     Only around markers already found (``reach_radii``): the layout puts the others there, and a frame in which
     nothing was found (no marker in view, or the far approach) is not searched: over whole frames, 160
     marker-free generator images gained 3 false detections (horizons, terrain edges), and the search took 5-7 ms
@@ -640,7 +646,9 @@ class FrameSurroundParams:
     ring_px: int = 7                # px, range 1-16: the ring the blob must stand out of ...
     min_chroma_k: float = 3.0       # ... its mean chroma of d at least this many times the pixel threshold ...
     min_ring_contrast_k: float = 1.5  # ... this many times the threshold above the ring's mean ...
-    min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10)
+    min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10) ...
+    elliptical_min_ring_ratio: float = 1.3  # ... or this many, where the blob's outline is an ellipse (range 1-10;
+                                    # min_ring_ratio: off; vision/README.md, Detector item 14)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
     veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
@@ -808,6 +816,17 @@ def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float
     rho = np.hypot((d[:, 0] * c + d[:, 1] * s) / a, (d[:, 1] * c - d[:, 0] * s) / b)
     mean = float(rho.mean())
     return float(rho.std()) / mean if mean > 0.0 else math.inf
+
+
+def elliptical_outline(blob: np.ndarray, *, ellipse: tuple[float, float, float, float, float], area_px: int,
+                       params: EllipticalOutlineParams) -> bool:
+    """Whether a blob (0/1 pixels; ``ellipse`` its :func:`_moment_ellipse` in the blob's coordinates) has
+    ``params.min_area_px`` pixels or more and an outline on its moment ellipse (:func:`outline_radius_spread` at
+    most ``params.max_radius_spread``), as :class:`EllipticalOutlineParams` defines it for the contrast test."""
+    if area_px < params.min_area_px:
+        return False
+    outline = max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
+    return outline_radius_spread(outline, ellipse=ellipse, origin=(0, 0)) <= params.max_radius_spread
 
 
 def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, v_px: float
@@ -1993,7 +2012,7 @@ class MarkerDetector:
 
         def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection]) -> tuple | None:
             """The blob (x, y, 0/1 pixels, centre (u, v), semi-major) of ``mask`` (the box's pixels) that passes the
-            shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, a)``
+            shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, ellipse)``
             (None: it does not stand out)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
@@ -2029,18 +2048,21 @@ class MarkerDetector:
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
                     continue
-                blob_mass = mass(blob, bx, by, area, a)
+                blob_mass = mass(blob, bx, by, area, ell)
                 if blob_mass is not None and blob_mass > best_mass:
                     best, best_mass = (bx, by, blob, (u, v), a), blob_mass
             return best
 
-        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, a: float) -> float | None:
+        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
             (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
             c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
             c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
-            if (c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr
-                    or c_in < fp.min_ring_ratio * c_ring):
+            if c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr:
+                return None
+            if c_in < fp.min_ring_ratio * c_ring and not (
+                    c_in >= fp.elliptical_min_ring_ratio * c_ring
+                    and elliptical_outline(blob, ellipse=ell, area_px=area, params=bp.elliptical)):
                 return None
             return c_in * area
 
@@ -2050,8 +2072,8 @@ class MarkerDetector:
         def veiled_paint(rng_: ColorRange):
             """The mass of :func:`best_blob` for a blob of paint of ``rng_``'s hue under added light
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
-            def mass(blob: np.ndarray, bx: int, by: int, area: int, a: float) -> float | None:
-                if a > vp.max_size_ratio * largest_a:
+            def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
+                if ell[2] > vp.max_size_ratio * largest_a:
                     return None
                 (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=vp.ring_px, w=w, h=h)
                 if not cv2.countNonZero(ring):
@@ -2065,8 +2087,12 @@ class MarkerDetector:
                 own = cv2.subtract(cv2.max(cv2.max(img_box[..., 0], img_box[..., 1]), img_box[..., 2]),
                                    mc)                                # the pixels' own chroma, max - min
                 own_in, own_ring = median_dn(own, mask=inner), median_dn(own, mask=ring)
-                if (own_in - own_ring < vp.min_own_excess_dn or own_in < vp.min_own_ratio * own_ring
+                if (own_in - own_ring < vp.min_own_excess_dn
                         or own_in - quantile_dn(own, 0.75, mask=ring) < vp.min_own_over_ring_q75_dn):
+                    return None
+                if own_in < vp.min_own_ratio * own_ring and not (
+                        own_in >= vp.elliptical_min_own_ratio * own_ring
+                        and elliptical_outline(blob, ellipse=ell, area_px=area, params=bp.elliptical)):
                     return None
                 lin_box = lin[Y0:Y1, X0:X1]
                 d_loc = (np.median(lin_box[inner > 0], axis=0) - np.median(lin_box[ring > 0], axis=0))[None, :]
