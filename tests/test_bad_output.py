@@ -23,6 +23,7 @@ import pytest
 from sim.loop import Simulation, StopFlag, prepare_out_dir
 from sim.scenario import load_scenario
 from sim.telemetry import read_tlog
+from tests.gl_helpers import broken_library_path
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "scenarios" / "nominal.toml"
@@ -155,12 +156,7 @@ def test_no_opengl_library_found_is_one_line_and_exit_2(tmp_path):
 
 def test_broken_libegl_is_one_line_and_exit_2(tmp_path):
     """A libEGL.so.1 that is not a shared library (a truncated install) found first on the library path."""
-    libdir = tmp_path / "lib"
-    libdir.mkdir()
-    (libdir / "libEGL.so.1").write_bytes(b"\x7fELF truncated")
-    (libdir / "libEGL.so").write_bytes(b"\x7fELF truncated")
-    env = {**os.environ, "PYOPENGL_PLATFORM": "egl",
-           "LD_LIBRARY_PATH": f"{libdir}:{os.environ.get('LD_LIBRARY_PATH', '')}"}
+    env = {**os.environ, "PYOPENGL_PLATFORM": "egl", **broken_library_path(tmp_path, "libEGL.so.1", "libEGL.so")}
     proc = _autoland(*CAMERA_RUN, "--out", str(tmp_path / "run"), env=env)
     _one_line_error(proc, "OpenGL")
 

@@ -19,6 +19,8 @@ import cv2
 import numpy as np
 import pytest
 
+from tests.gl_helpers import broken_library_path
+
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "scenarios" / "nominal.toml"
 
@@ -72,14 +74,10 @@ def test_osmesa_renders_the_same_nominal_frame_as_egl(tmp_path):
 
 def test_broken_libosmesa_is_one_line_and_exit_2(tmp_path):
     """PYOPENGL_PLATFORM=osmesa with a libOSMesa that is not a shared library: the CLI's one-line error."""
-    libdir = tmp_path / "lib"
-    libdir.mkdir()
-    for name in ("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so"):
-        (libdir / name).write_bytes(b"\x7fELF truncated")
     proc = subprocess.run([sys.executable, "-m", "sim.cli", "render", str(NOMINAL), "--distance-m", "60",
                            "--out", str(tmp_path / "f.png")], cwd=ROOT, capture_output=True, text=True, timeout=120,
                           env={**os.environ, "PYOPENGL_PLATFORM": "osmesa",
-                               "LD_LIBRARY_PATH": f"{libdir}:{os.environ.get('LD_LIBRARY_PATH', '')}"})
+                               **broken_library_path(tmp_path, "libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")})
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-3000:])
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("autoland: error: "), proc.stderr[-3000:]
@@ -100,12 +98,8 @@ def test_egl_without_a_driver_falls_back_to_osmesa_by_itself(tmp_path):
 @needs_osmesa
 def test_unloadable_libegl_falls_back_to_osmesa_by_itself(tmp_path):
     """A truncated libEGL.so.1 first on the library path (a broken install), PYOPENGL_PLATFORM unset."""
-    libdir = tmp_path / "lib"
-    libdir.mkdir()
-    for name in ("libEGL.so.1", "libEGL.so"):
-        (libdir / name).write_bytes(b"\x7fELF truncated")
     frame = _render_nominal_frame(tmp_path, platform=None, expect="osmesa",
-                                  env_extra={"LD_LIBRARY_PATH": f"{libdir}:{os.environ.get('LD_LIBRARY_PATH', '')}"})
+                                  env_extra=broken_library_path(tmp_path, "libEGL.so.1", "libEGL.so"))
     assert frame.std() > 5.0
 
 
