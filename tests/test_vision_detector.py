@@ -1178,18 +1178,22 @@ def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
     assert _outline_spread(m) > 0.10
 
 
-def _dark_disc_and_box(*, seed: int) -> np.ndarray:
-    """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of 20 px at (220, 240) and a
-    parallelogram of the same paint and area at (420, 240) (an occluder box seen obliquely), 4x4 supersampled.
-    Their raw chroma, 9 levels over a floor of 0 (its noise common to the channels), lies between 0.75 and 1 of
-    BlobParams.min_raw_contrast_dn."""
+def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 34.0, 27.0),
+                       box: bool = True) -> np.ndarray:
+    """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of 20 px at (220, 240) and (``box``)
+    a parallelogram of the same paint and area at (420, 240) (an occluder box seen obliquely), 4x4 supersampled.
+    Their raw chroma, by default 9 levels over a floor of 0 (its noise common to the channels), lies between 0.75
+    and 1 of BlobParams.min_raw_contrast_dn."""
     rng = np.random.default_rng(seed)
     floor = np.array([30.0, 30.0, 30.0], np.float32)
     img = floor + rng.normal(0.0, 1.0, (480, 640, 1)).astype(np.float32)
     half = math.sqrt(math.pi) * 20.0 / 2.0
-    for cov in (_disc_coverage((220.0, 240.0), 20.0),
-                _coverage(lambda x, y: (np.abs((x - 420.0) - 0.7 * (y - 240.0)) < half) & (np.abs(y - 240.0) < half))):
-        img = img * (1.0 - cov[..., None]) + (np.array([25.0, 34.0, 27.0], np.float32) + (img - floor)) * cov[..., None]
+    shapes = [_disc_coverage((220.0, 240.0), 20.0)]
+    if box:
+        shapes.append(_coverage(lambda x, y: (np.abs((x - 420.0) - 0.7 * (y - 240.0)) < half)
+                                & (np.abs(y - 240.0) < half)))
+    for cov in shapes:
+        img = img * (1.0 - cov[..., None]) + (np.array(paint, np.float32) + (img - floor)) * cov[..., None]
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1219,6 +1223,24 @@ def test_large_blob_with_an_elliptical_outline_needs_fewer_noise_sigmas():
         assert dets == [] and rejected.get("contrast") == 2, (dets, rejected)
         assert sorted(round(d.u_px) for d in no_spread_limit.detect(img)) == [220, 420]
 
+
+
+def test_elliptical_outline_needs_two_noise_sigmas_not_three():
+    """EllipticalOutlineParams.contrast_noise_k = 2 (3 until the twenty-eighth session): the dark green disc of
+    ``_dark_disc_and_box`` with a raw chroma of 6 levels (paint 27 / 33 / 28 DN on 30), between 2 and 3 sigmas of
+    the raw floor, is found at its centre, and not at 3 sigmas."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector
+    P = DetectorParams()
+    three = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
+        P.blob, elliptical=EllipticalOutlineParams(contrast_noise_k=3.0))))
+    for seed in range(3):
+        img = _dark_disc_and_box(seed=seed, paint=(27.0, 33.0, 28.0), box=False)
+        (d,) = MarkerDetector().detect(img)        # measured at (220.0, 240.0), semi-major 19.9 px
+        assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 0.1, d
+        dets, rejected = three.detect_with_rejections(img)
+        assert dets == [] and rejected.get("contrast") == 1, (dets, rejected)
 
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
     """A floor (100 DN, noise 2 DN) whose part right of x = 338.2 (0.7 of the disc's radius past its centre) is

@@ -173,15 +173,17 @@ class EllipticalOutlineParams:
     of the chroma feature, and markers of 500-1700 px with a ring contrast of 0.8-1.0 of them failed
     (bench_detector paper sets, seeds 0-4: 13 of the blue and green markers missed under low exposure and
     noise).  What else reaches that band is ellipse-shaped less often than a disc: the coloured occluder
-    boxes (a square's outline reaches 1.22 and 0.87 of its moment ellipse's radius: spread 0.10 and up) and
-    small noise blobs (under 150 px).  The fixed floor ``BlobParams.min_sat_contrast`` still applies.
+    boxes (a square's outline reaches 1.22 and 0.87 of its moment ellipse's radius: spread 0.10 and up; a box
+    that fills its rotated rectangle is the box test's, ``BlobParams.max_rect_like``) and small noise blobs
+    (under 150 px).  The fixed floor ``BlobParams.min_sat_contrast`` still applies.  Two sigmas since the
+    twenty-eighth session (three before; vision/README.md Detector item 17).
     """
 
     min_area_px: int = 300          # px, range 0-100000: only blobs at least this large ...
     max_radius_spread: float = 0.09  # ... whose outline's radius spread (:func:`outline_radius_spread`; a
                                     # pixelised disc 0.01-0.05, a square 0.10, a half disc 0.15; range 0-1) is at
                                     # most this ...
-    contrast_noise_k: float = 3.0   # ... need this many noise sigmas in both noise tests instead of
+    contrast_noise_k: float = 2.0   # ... need this many noise sigmas in both noise tests instead of
                                     # BlobParams.contrast_noise_k, and min_raw_contrast_dn scaled alike (range 0-10;
                                     # BlobParams.contrast_noise_k: off)
 
@@ -566,8 +568,9 @@ class VeiledPaintParams:
       ground is darker in every channel);
     - the blob is more colourful than its ring in its own sRGB chroma (max - min): ``min_own_excess_dn`` above
       the ring's median and ``min_own_ratio`` times it (``elliptical_min_own_ratio`` where its outline is an
-      ellipse: :func:`elliptical_outline`), and ``min_own_over_ring_q75_dn`` above the ring's
-      75th percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful as the blob);
+      ellipse: :func:`elliptical_outline` with FrameSurroundParams' limits), and ``min_own_over_ring_q75_dn``
+      above the ring's 75th percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful
+      as the blob);
     - it absorbs: the median of min(R, G, B) ``min_absorbed_dn`` below the ring's (an additive ghost only lifts);
     - but little: that median at least ``min_brightness_ratio`` of the ring's (light added over paint and ground
       alike brings their min channels together; dark painted boxes of the marker's hue, unveiled, read
@@ -616,10 +619,10 @@ class FrameSurroundParams:
     a ring of ``ring_px`` around them: their mean chroma of d at least ``min_chroma_k`` times the threshold,
     ``min_ring_contrast_k`` times it above the ring's mean and ``min_ring_ratio`` times the ring's mean (the
     surround's median follows a large tinted region such as grass only in part, so its edges leave weaker,
-    ragged blobs with a tinted ring); ``elliptical_min_ring_ratio`` times it where the blob's outline is an
-    ellipse (:func:`elliptical_outline`): a region's edge is not, while paint under a lens-flare ghost or halo
-    lies on a floor that the ghost tints too, against the 120 px surround.  Of a colour's passing blobs the one
-    of most chroma is kept, one per colour.
+    ragged blobs with a tinted ring); ``elliptical_min_ring_ratio`` times it where the blob's outline is an ellipse
+    (:func:`elliptical_outline`: ``elliptical_min_area_px``, ``elliptical_max_radius_spread``): a region's edge is
+    not, while paint under a lens-flare ghost or halo lies on a floor that the ghost tints too, against the 120 px
+    surround.  Of a colour's passing blobs the one of most chroma is kept, one per colour.
     Only around markers already found (``reach_radii``): the layout puts the others there, and a frame in which
     nothing was found (no marker in view, or the far approach) is not searched: over whole frames, 160
     marker-free generator images gained 3 false detections (horizons, terrain edges), and the search took 5-7 ms
@@ -648,7 +651,10 @@ class FrameSurroundParams:
     min_ring_contrast_k: float = 1.5  # ... this many times the threshold above the ring's mean ...
     min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10) ...
     elliptical_min_ring_ratio: float = 1.3  # ... or this many, where the blob's outline is an ellipse (range 1-10;
-                                    # min_ring_ratio: off; vision/README.md, Detector item 14)
+                                    # min_ring_ratio: off; vision/README.md, Detector item 14): a blob of at least
+    elliptical_min_area_px: int = 300       # ... this many pixels (range 0-100000) whose outline's radius spread
+    elliptical_max_radius_spread: float = 0.09  # (:func:`outline_radius_spread`) is at most this (range 0-1; at
+                                    # 0.13 two false detections on the paper sets 0-29 were rescues)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
     veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
@@ -819,14 +825,14 @@ def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float
 
 
 def elliptical_outline(blob: np.ndarray, *, ellipse: tuple[float, float, float, float, float], area_px: int,
-                       params: EllipticalOutlineParams) -> bool:
+                       min_area_px: int, max_radius_spread: float) -> bool:
     """Whether a blob (0/1 pixels; ``ellipse`` its :func:`_moment_ellipse` in the blob's coordinates) has
-    ``params.min_area_px`` pixels or more and an outline on its moment ellipse (:func:`outline_radius_spread` at
-    most ``params.max_radius_spread``), as :class:`EllipticalOutlineParams` defines it for the contrast test."""
-    if area_px < params.min_area_px:
+    ``min_area_px`` pixels or more and an outline on its moment ellipse: :func:`outline_radius_spread` at most
+    ``max_radius_spread``."""
+    if area_px < min_area_px:
         return False
     outline = max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
-    return outline_radius_spread(outline, ellipse=ellipse, origin=(0, 0)) <= params.max_radius_spread
+    return outline_radius_spread(outline, ellipse=ellipse, origin=(0, 0)) <= max_radius_spread
 
 
 def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, v_px: float
@@ -2062,7 +2068,8 @@ class MarkerDetector:
                 return None
             if c_in < fp.min_ring_ratio * c_ring and not (
                     c_in >= fp.elliptical_min_ring_ratio * c_ring
-                    and elliptical_outline(blob, ellipse=ell, area_px=area, params=bp.elliptical)):
+                    and elliptical_outline(blob, ellipse=ell, area_px=area, min_area_px=fp.elliptical_min_area_px,
+                                           max_radius_spread=fp.elliptical_max_radius_spread)):
                 return None
             return c_in * area
 
@@ -2092,7 +2099,8 @@ class MarkerDetector:
                     return None
                 if own_in < vp.min_own_ratio * own_ring and not (
                         own_in >= vp.elliptical_min_own_ratio * own_ring
-                        and elliptical_outline(blob, ellipse=ell, area_px=area, params=bp.elliptical)):
+                        and elliptical_outline(blob, ellipse=ell, area_px=area, min_area_px=fp.elliptical_min_area_px,
+                                               max_radius_spread=fp.elliptical_max_radius_spread)):
                     return None
                 lin_box = lin[Y0:Y1, X0:X1]
                 d_loc = (np.median(lin_box[inner > 0], axis=0) - np.median(lin_box[ring > 0], axis=0))[None, :]
