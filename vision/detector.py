@@ -653,8 +653,9 @@ class FrameSurroundParams:
     elliptical_min_ring_ratio: float = 1.3  # ... or this many, where the blob's outline is an ellipse (range 1-10;
                                     # min_ring_ratio: off; vision/README.md, Detector item 14): a blob of at least
     elliptical_min_area_px: int = 300       # ... this many pixels (range 0-100000) whose outline's radius spread
-    elliptical_max_radius_spread: float = 0.09  # (:func:`outline_radius_spread`) is at most this (range 0-1; at
-                                    # 0.13 two false detections on the paper sets 0-29 were rescues)
+    elliptical_max_radius_spread: float = 0.09  # (:func:`outline_radius_spread`) is at most this (range 0-1;
+                                    # 0.13, tried with item 17's limit at 0.13 too, gave two false rescues on the
+                                    # paper sets 0-29)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
     veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
@@ -2080,7 +2081,8 @@ class MarkerDetector:
             """The mass of :func:`best_blob` for a blob of paint of ``rng_``'s hue under added light
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
             def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
-                if ell[2] > vp.max_size_ratio * largest_a:
+                _, _, a, _, _ = ell
+                if a > vp.max_size_ratio * largest_a:
                     return None
                 (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=vp.ring_px, w=w, h=h)
                 if not cv2.countNonZero(ring):
