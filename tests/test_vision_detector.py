@@ -887,30 +887,37 @@ def test_veiled_paint_search_adds_markers_under_glare_and_flare_on_them():
     assert max(errors) < 0.2, errors
 
 
+def _floor_with_a_red_marker() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row and column coordinates of a 240 x 320 frame and its linear albedo: a gray floor (0.22) with a red
+    marker (0.45 / 0.04 / 0.04), a ground disc of 18 px seen at 49 degrees, at (80, 170)."""
+    yy, xx = np.mgrid[0:240, 0:320].astype(np.float64)
+    albedo = np.full((240, 320, 3), 0.22)
+    albedo[(xx - 80) ** 2 + ((yy - 170) / 0.75) ** 2 <= 18.0 ** 2] = (0.45, 0.04, 0.04)
+    return yy, xx, albedo
+
+
+def _srgb8_with_noise(linear: np.ndarray) -> np.ndarray:
+    """The linear radiance ``linear`` (clipped to 0-1) encoded to 8-bit sRGB with 1 level of noise (seed 5)."""
+    from tests.photo_synth import linear_to_srgb
+
+    noise = np.random.default_rng(5).normal(0.0, 1.0, linear.shape)
+    return np.clip(linear_to_srgb(np.clip(linear, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
+
+
 def _veiled_green_frame(*, green: str) -> np.ndarray:
     """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and at (210, 110) green ``"paint"``
     (albedo 0.05 / 0.30 / 0.07) or a ``"ghost"`` of green light (+0.12 G, +0.02 B) or ``"nothing"``, all under a
     white veil of 0.3 plus a lobe of 0.6 (sigma 49 x 42 px) centred at (250, 100), in linear light: the whole frame
     lifted (the feature's veil gate stays shut) and the lobe's slope across the green disc; 1 level of noise."""
-    from tests.photo_synth import linear_to_srgb
-
-    H, W = 240, 320
-    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
-    albedo = np.full((H, W, 3), 0.22)
-    ghost = np.zeros((H, W, 3))
-
-    def disc(cx: float, cy: float) -> np.ndarray:
-        return (xx - cx) ** 2 + ((yy - cy) / 0.75) ** 2 <= 18.0 ** 2      # a ground disc seen at 49 degrees
-
-    albedo[disc(80, 170)] = (0.45, 0.04, 0.04)
+    yy, xx, albedo = _floor_with_a_red_marker()
+    ghost = np.zeros_like(albedo)
+    disc = (xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 18.0 ** 2      # a ground disc seen at 49 degrees
     if green == "paint":
-        albedo[disc(210, 110)] = (0.05, 0.30, 0.07)
+        albedo[disc] = (0.05, 0.30, 0.07)
     elif green == "ghost":
-        ghost[disc(210, 110)] = (0.0, 0.12, 0.02)
+        ghost[disc] = (0.0, 0.12, 0.02)
     veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
-    noise = np.random.default_rng(5).normal(0.0, 1.0, (H, W, 3))
-    return np.clip(linear_to_srgb(np.clip(albedo + veil[..., None] + ghost, 0.0, 1.0)) * 255.0 + noise,
-                   0, 255).round().astype(np.uint8)
+    return _srgb8_with_noise(albedo + veil[..., None] + ghost)
 
 
 def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
@@ -946,7 +953,6 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
             assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 18.0, d
 
 
-
 def _ghost_tinted_frame(*, shape: str) -> np.ndarray:
     """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and a patch of blue paint (albedo 0.04 / 0.10
     / 0.35) at (210, 110), a ``"disc"`` (a ground disc of radius 20 px seen at 49 degrees) or a ``"triangle"``
@@ -956,23 +962,16 @@ def _ghost_tinted_frame(*, shape: str) -> np.ndarray:
     as much as the patch against the frame's 120 px surround."""
     import cv2
 
-    from tests.photo_synth import linear_to_srgb
-
-    H, W = 240, 320
-    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
-    albedo = np.full((H, W, 3), 0.22)
-    albedo[(xx - 80) ** 2 + ((yy - 170) / 0.75) ** 2 <= 18.0 ** 2] = (0.45, 0.04, 0.04)
+    yy, xx, albedo = _floor_with_a_red_marker()
     if shape == "disc":
         patch = (xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 20.0 ** 2
     else:
         corners = [(210 + 34 * math.cos(t), 110 + 34 * math.sin(t))
                    for t in (-math.pi / 2, math.pi / 6, 5 * math.pi / 6)]
-        patch = cv2.fillPoly(np.zeros((H, W), np.uint8), [np.array(corners, np.int32)], 1) > 0
+        patch = cv2.fillPoly(np.zeros(xx.shape, np.uint8), [np.array(corners, np.int32)], 1) > 0
     albedo[patch] = (0.04, 0.10, 0.35)
     ghost = 0.2 / (1.0 + np.exp(np.minimum((np.hypot(xx - 210, yy - 110) - 45.0) / 5.0, 50.0)))
-    linear = albedo + ghost[..., None] * np.array([1.0, 0.15, 0.08])
-    noise = np.random.default_rng(5).normal(0.0, 1.0, (H, W, 3))
-    return np.clip(linear_to_srgb(np.clip(linear, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
+    return _srgb8_with_noise(albedo + ghost[..., None] * np.array([1.0, 0.15, 0.08]))
 
 
 def test_frame_surround_takes_an_elliptical_blob_whose_ring_a_ghost_tints_as_well():

@@ -825,15 +825,19 @@ def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float
     return float(rho.std()) / mean if mean > 0.0 else math.inf
 
 
-def elliptical_outline(blob: np.ndarray, *, ellipse: tuple[float, float, float, float, float], area_px: int,
-                       min_area_px: int, max_radius_spread: float) -> bool:
-    """Whether a blob (0/1 pixels; ``ellipse`` its :func:`_moment_ellipse` in the blob's coordinates) has
-    ``min_area_px`` pixels or more and an outline on its moment ellipse: :func:`outline_radius_spread` at most
-    ``max_radius_spread``."""
-    if area_px < min_area_px:
-        return False
-    outline = max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
-    return outline_radius_spread(outline, ellipse=ellipse, origin=(0, 0)) <= max_radius_spread
+def elliptical_outline(outline: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
+                       origin: tuple[int, int], area_px: float, min_area_px: int, max_radius_spread: float) -> bool:
+    """Whether a blob of ``area_px`` pixels, its outer contour ``outline`` and its moment ellipse ``ellipse``
+    (centre relative to ``origin``, as :func:`outline_radius_spread` takes them), has ``min_area_px`` pixels or
+    more and an outline on its moment ellipse: :func:`outline_radius_spread` at most ``max_radius_spread``
+    (:class:`EllipticalOutlineParams`; the frame-surround search's ``elliptical_*`` limits)."""
+    return area_px >= min_area_px and outline_radius_spread(outline, ellipse=ellipse,
+                                                            origin=origin) <= max_radius_spread
+
+
+def _outer_contour(blob: np.ndarray) -> np.ndarray:
+    """The longest outer contour of a 0/1 blob (its own outline, in the blob's coordinates)."""
+    return max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
 
 
 def expected_ellipse_shape(*, camera, R_cam_to_runway: np.ndarray, u_px: float, v_px: float
@@ -1646,9 +1650,9 @@ class MarkerDetector:
                                   bp.min_raw_contrast_dn / bp.contrast_noise_k * self.params.features.ref_level
                                   / ring_divisor)
             ep = bp.elliptical
-            if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and area >= ep.min_area_px
-                    and ep.contrast_noise_k < noise_k
-                    and outline_radius_spread(cnt, ellipse=ell, origin=(bx, by)) <= ep.max_radius_spread):
+            if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
+                    and elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area,
+                                           min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread)):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
@@ -2043,9 +2047,7 @@ class MarkerDetector:
                 if (a < fp.min_semi_major_px or not (fp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi)
                         or b / a < bp.min_axis_ratio):
                     continue
-                if b >= bp.min_rect_minor_px and _rect_fill(
-                        max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len),
-                        area) > bp.max_rect_like:
+                if b >= bp.min_rect_minor_px and _rect_fill(_outer_contour(blob), area) > bp.max_rect_like:
                     continue
                 u, v = ex + bx + 0.5, ey + by + 0.5                   # the box's pixels
                 if any(math.hypot(u + bx0 - o.u_px, v + by0 - o.v_px) <= o.radius_px for o in others):
@@ -2060,6 +2062,16 @@ class MarkerDetector:
                     best, best_mass = (bx, by, blob, (u, v), a), blob_mass
             return best
 
+        def ratio_passes(value: float, ring_value: float, *, ratio: float, elliptical_ratio: float,
+                         blob: np.ndarray, area: int, ell: tuple) -> bool:
+            """``value`` at least ``ratio`` times ``ring_value``, or ``elliptical_ratio`` times it where the blob's
+            outline is an ellipse (FrameSurroundParams.elliptical_*: not a tinted region's ragged edge)."""
+            return value >= ratio * ring_value or (
+                value >= elliptical_ratio * ring_value
+                and elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area,
+                                       min_area_px=fp.elliptical_min_area_px,
+                                       max_radius_spread=fp.elliptical_max_radius_spread))
+
         def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
             (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
@@ -2067,10 +2079,8 @@ class MarkerDetector:
             c_ring = cv2.mean(chroma[Y0:Y1, X0:X1], mask=ring)[0] if ring.any() else 0.0
             if c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr:
                 return None
-            if c_in < fp.min_ring_ratio * c_ring and not (
-                    c_in >= fp.elliptical_min_ring_ratio * c_ring
-                    and elliptical_outline(blob, ellipse=ell, area_px=area, min_area_px=fp.elliptical_min_area_px,
-                                           max_radius_spread=fp.elliptical_max_radius_spread)):
+            if not ratio_passes(c_in, c_ring, ratio=fp.min_ring_ratio, elliptical_ratio=fp.elliptical_min_ring_ratio,
+                                blob=blob, area=area, ell=ell):
                 return None
             return c_in * area
 
@@ -2099,10 +2109,8 @@ class MarkerDetector:
                 if (own_in - own_ring < vp.min_own_excess_dn
                         or own_in - quantile_dn(own, 0.75, mask=ring) < vp.min_own_over_ring_q75_dn):
                     return None
-                if own_in < vp.min_own_ratio * own_ring and not (
-                        own_in >= vp.elliptical_min_own_ratio * own_ring
-                        and elliptical_outline(blob, ellipse=ell, area_px=area, min_area_px=fp.elliptical_min_area_px,
-                                               max_radius_spread=fp.elliptical_max_radius_spread)):
+                if not ratio_passes(own_in, own_ring, ratio=vp.min_own_ratio,
+                                    elliptical_ratio=vp.elliptical_min_own_ratio, blob=blob, area=area, ell=ell):
                     return None
                 lin_box = lin[Y0:Y1, X0:X1]
                 d_loc = (np.median(lin_box[inner > 0], axis=0) - np.median(lin_box[ring > 0], axis=0))[None, :]
