@@ -1145,20 +1145,24 @@ def test_pieces_of_one_marker_are_one_detection():
         assert pieces(blobs, colors=("blue", "green")) == set()
 
 
-def _outline_spread(mask: np.ndarray) -> float:
+def _outline_spread(mask: np.ndarray, smooth_fraction: float | None = None) -> float:
+    """outline_radius_spread of a 0/1 mask's blob, smoothed as EllipticalOutlineParams smooths it by default."""
     import cv2
 
-    from vision.detector import _moment_ellipse, outline_radius_spread
+    from vision.detector import EllipticalOutlineParams, _moment_ellipse, outline_radius_spread
+    if smooth_fraction is None:
+        smooth_fraction = EllipticalOutlineParams().outline_smooth_fraction
     cnt = max(cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
     x, y, w, h = cv2.boundingRect(cnt)
     return outline_radius_spread(cnt, ellipse=_moment_ellipse(cv2.moments(mask[y:y + h, x:x + w], True)),
-                                 origin=(x, y))
+                                 origin=(x, y), smooth_fraction=smooth_fraction)
 
 
 def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
     """The moment ellipse is affine-covariant: a pixelised ellipse of any axes and angle keeps its outline on it
     (spread under 0.07 from 3 px semi-minor up), a rectangle or parallelogram of any aspect does not (0.10 and up,
-    its corners at 1.22 of the radius), nor a half disc."""
+    its corners at 1.22 of the radius), nor a half disc.  With the default smoothing (measured: ellipses
+    0.006-0.065, boxes 0.104-0.109, the half disc 0.132; unsmoothed 0.012-0.065, 0.111-0.116, 0.136)."""
     import cv2
     for a, b, ang in [(10, 10, 0), (20, 8, 30), (30, 20, 70), (12, 4, 10), (8, 3, 0), (40, 6, 135)]:
         m = np.zeros((100, 100), np.uint8)
@@ -1178,16 +1182,22 @@ def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
 
 
 def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 34.0, 27.0),
-                       box: bool = True) -> np.ndarray:
-    """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of 20 px at (220, 240) and (``box``)
-    a parallelogram of the same paint and area at (420, 240) (an occluder box seen obliquely), 4x4 supersampled.
-    Their raw chroma, by default 9 levels over a floor of 0 (its noise common to the channels), lies between 0.75
-    and 1 of BlobParams.min_raw_contrast_dn."""
+                       box: bool = True, disc_radius_px: float = 20.0, edge_jitter_px: float = 0.0) -> np.ndarray:
+    """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of ``disc_radius_px`` at (220, 240)
+    and (``box``) a parallelogram of 20 px discs' area in the same paint at (420, 240) (an occluder box seen
+    obliquely), 4x4 supersampled.  Their raw chroma, by default 9 levels over a floor of 0 (its noise common to the
+    channels), lies between 0.75 and 1 of BlobParams.min_raw_contrast_dn.  ``edge_jitter_px``: the disc's radius
+    varies by that standard deviation from pixel to pixel (a ragged edge)."""
     rng = np.random.default_rng(seed)
     floor = np.array([30.0, 30.0, 30.0], np.float32)
     img = floor + rng.normal(0.0, 1.0, (480, 640, 1)).astype(np.float32)
     half = math.sqrt(math.pi) * 20.0 / 2.0
-    shapes = [_disc_coverage((220.0, 240.0), 20.0)]
+    if edge_jitter_px > 0.0:
+        jitter = rng.normal(0.0, edge_jitter_px, (480, 640)).astype(np.float32)
+        shapes = [_coverage(lambda x, y: np.hypot(x - 220.0, y - 240.0)
+                            <= disc_radius_px + jitter[y.astype(int), x.astype(int)])]
+    else:
+        shapes = [_disc_coverage((220.0, 240.0), disc_radius_px)]
     if box:
         shapes.append(_coverage(lambda x, y: (np.abs((x - 420.0) - 0.7 * (y - 240.0)) < half)
                                 & (np.abs(y - 240.0) < half)))
@@ -1239,6 +1249,27 @@ def test_elliptical_outline_needs_two_noise_sigmas_not_three():
         (d,) = MarkerDetector().detect(img)        # measured at (220.0, 240.0), semi-major 19.9 px
         assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 0.1, d
         dets, rejected = three.detect_with_rejections(img)
+        assert dets == [] and rejected.get("contrast") == 1, (dets, rejected)
+
+
+def test_elliptical_outline_spread_is_of_the_smoothed_radius():
+    """EllipticalOutlineParams.outline_smooth_fraction (Detector item 17): a dark green disc of 12 px whose edge
+    is ragged (its radius jitters by 2 px from pixel to pixel, as a chroma threshold through a noisy soft edge
+    cuts it) has an outline radius spread around the limit of 0.09 (masks of such discs: 0.087-0.102); the moving
+    mean over 0.04 of the outline takes most of the jitter out (0.056-0.072), and the disc is found near its
+    centre; with the smoothing off it fails the contrast test.  Squares and parallelograms keep a smoothed spread over 0.10
+    (``test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square``)."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector
+    P = DetectorParams()
+    off = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
+        P.blob, elliptical=EllipticalOutlineParams(outline_smooth_fraction=0.0))))
+    for seed in range(4):
+        img = _dark_disc_and_box(seed=seed, box=False, disc_radius_px=12.0, edge_jitter_px=2.0)
+        (d,) = MarkerDetector().detect(img)        # measured 0.2-0.5 px from (220, 240), radius 12.6-13.0 px
+        assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 1.0, d
+        dets, rejected = off.detect_with_rejections(img)
         assert dets == [] and rejected.get("contrast") == 1, (dets, rejected)
 
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:

@@ -186,6 +186,9 @@ class EllipticalOutlineParams:
     contrast_noise_k: float = 2.0   # ... need this many noise sigmas in both noise tests instead of
                                     # BlobParams.contrast_noise_k, and min_raw_contrast_dn scaled alike (range 0-10;
                                     # BlobParams.contrast_noise_k: off)
+    outline_smooth_fraction: float = 0.04  # the spread is of the outline radius's moving mean over this fraction
+                                    # of the outline's points (range 0-0.2; 0: off, as until the twenty-ninth
+                                    # session; vision/README.md Detector item 17)
 
 
 @dataclass(frozen=True)
@@ -655,7 +658,8 @@ class FrameSurroundParams:
     elliptical_min_area_px: int = 300       # ... this many pixels (range 0-100000) whose outline's radius spread
     elliptical_max_radius_spread: float = 0.09  # (:func:`outline_radius_spread`) is at most this (range 0-1;
                                     # 0.13, tried with item 17's limit at 0.13 too, gave two false rescues on the
-                                    # paper sets 0-29)
+                                    # paper sets 0-29), of the outline radius's moving mean over
+    elliptical_outline_smooth_fraction: float = 0.04  # this fraction of its points (range 0-0.2; 0: off; item 17)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
     veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
@@ -807,32 +811,44 @@ def _moment_ellipse(m: dict) -> tuple[float, float, float, float, float] | None:
 
 
 def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
-                          origin: tuple[int, int]) -> float:
-    """How far a blob's outline departs from its moment ellipse: std(rho) / mean(rho) over the contour's points.
+                          origin: tuple[int, int], smooth_fraction: float) -> float:
+    """How far a blob's outline departs from its moment ellipse: std(rho~) / mean(rho~) over the contour's points.
 
         rho_i = sqrt((d_i . e_1 / a)^2 + (d_i . e_2 / b)^2),   d_i = p_i - c
+        rho~_i = mean of rho_j over |j - i| <= k  (circularly),   2 k + 1 = w = the odd number at n x smooth_fraction
 
     with ``ellipse`` = (c - origin, a, b, angle) the blob's moment ellipse (:func:`_moment_ellipse`, centre relative
-    to ``origin`` in the contour's coordinates) and e_1, e_2 its axes.  Why: the moment ellipse is
-    affine-covariant, so every view of a disc (an ellipse) has its edge at rho = 1 all round and a spread from
-    pixelisation alone, while every view of a square (locally affine: any perspective foreshortening) keeps its
-    corners at 1.22 and its edge midpoints at 0.87 of it (spread 0.10)."""
+    to ``origin`` in the contour's coordinates), e_1, e_2 its axes and n the contour's points.  Why: the moment
+    ellipse is affine-covariant, so every view of a disc (an ellipse) has its edge at rho = 1 all round and a
+    spread from pixelisation alone, while every view of a square (locally affine: any perspective foreshortening)
+    keeps its corners at 1.22 and its edge midpoints at 0.87 of it (spread 0.10).  Why the moving mean: a ragged
+    edge (noise, a chroma threshold through a soft or blurred edge) moves rho from one point to the next, a corner
+    over a quarter of the outline; the mean over a small fraction of the outline takes out the first and keeps the
+    second (a square's four-cornered rho keeps sin(4 pi f) / (4 pi f) of its amplitude, 0.96 at f = 0.04).  No
+    smoothing where w < 3 or the outline has fewer than 3 w points (small blobs: their rho is pixelisation)."""
     cx, cy, a, b, ang = ellipse
     d = cnt.reshape(-1, 2).astype(np.float64) - (origin[0] + cx, origin[1] + cy)
     c, s = math.cos(ang), math.sin(ang)
     rho = np.hypot((d[:, 0] * c + d[:, 1] * s) / a, (d[:, 1] * c - d[:, 0] * s) / b)
+    n = len(rho)
+    w = int(n * smooth_fraction) | 1
+    if w >= 3 and n >= 3 * w:
+        k = w // 2
+        rho = np.convolve(np.concatenate((rho[-k:], rho, rho[:k])), np.full(w, 1.0 / w), mode="valid")
     mean = float(rho.mean())
     return float(rho.std()) / mean if mean > 0.0 else math.inf
 
 
 def elliptical_outline(outline: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
-                       origin: tuple[int, int], area_px: float, min_area_px: int, max_radius_spread: float) -> bool:
+                       origin: tuple[int, int], area_px: float, min_area_px: int, max_radius_spread: float,
+                       smooth_fraction: float) -> bool:
     """Whether a blob of ``area_px`` pixels, its outer contour ``outline`` and its moment ellipse ``ellipse``
     (centre relative to ``origin``, as :func:`outline_radius_spread` takes them), has ``min_area_px`` pixels or
-    more and an outline on its moment ellipse: :func:`outline_radius_spread` at most ``max_radius_spread``
-    (:class:`EllipticalOutlineParams`; the frame-surround search's ``elliptical_*`` limits)."""
-    return area_px >= min_area_px and outline_radius_spread(outline, ellipse=ellipse,
-                                                            origin=origin) <= max_radius_spread
+    more and an outline on its moment ellipse: :func:`outline_radius_spread` (smoothed over ``smooth_fraction``
+    of the outline) at most ``max_radius_spread`` (:class:`EllipticalOutlineParams`; the frame-surround search's
+    ``elliptical_*`` limits)."""
+    return area_px >= min_area_px and outline_radius_spread(
+        outline, ellipse=ellipse, origin=origin, smooth_fraction=smooth_fraction) <= max_radius_spread
 
 
 def _outer_contour(blob: np.ndarray) -> np.ndarray:
@@ -1652,7 +1668,8 @@ class MarkerDetector:
             ep = bp.elliptical
             if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
                     and elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area,
-                                           min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread)):
+                                           min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread,
+                                           smooth_fraction=ep.outline_smooth_fraction)):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
@@ -2070,7 +2087,8 @@ class MarkerDetector:
                 value >= elliptical_ratio * ring_value
                 and elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area,
                                        min_area_px=fp.elliptical_min_area_px,
-                                       max_radius_spread=fp.elliptical_max_radius_spread))
+                                       max_radius_spread=fp.elliptical_max_radius_spread,
+                                       smooth_fraction=fp.elliptical_outline_smooth_fraction))
 
         def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
