@@ -811,7 +811,8 @@ def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not()
     from vision.detector import DetectorParams, LowContrastParams, MarkerDetector
     with_band = MarkerDetector()
     without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
-        DetectorParams().blob, low_contrast=LowContrastParams(min_sat_contrast=math.inf))))
+        DetectorParams().blob, low_contrast=LowContrastParams(min_sat_contrast=math.inf,
+                                                          elliptical_min_sat_contrast=math.inf))))
     for seed in range(3):
         paint = _washed_out_disc(seed=seed, paint=True)
         dets = with_band.detect(paint)
@@ -823,6 +824,42 @@ def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not()
         assert dets == [] and rejected.get("grown_contrast") == 1, (dets, rejected)
         light = _washed_out_disc(seed=seed, paint=False)
         assert with_band.detect(light) == [] and without.detect(light) == []
+
+
+def _dark_green_on_a_lit_floor(*, seed: int, parallelogram: bool) -> np.ndarray:
+    """A bright bluish-gray floor (150, 158, 172 DN, noise 2.5 DN per channel; a light gradient's lit side) with
+    dark green paint (93, 127, 96 DN, as generator paper set 7's image 200 reads its marker) on a disc of 24 px at
+    (320, 240), or on a parallelogram of the disc's area (an occluder box seen obliquely), 4x4 supersampled."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([150.0, 158.0, 172.0], np.float32)
+    img = floor + rng.normal(0.0, 2.5, (480, 640, 3)).astype(np.float32)
+    half = math.sqrt(math.pi) * 24.0 / 2.0
+    cov = (_coverage(lambda x, y: (np.abs((x - 320.0) - 0.7 * (y - 240.0)) < half) & (np.abs(y - 240.0) < half))
+           if parallelogram else _disc_coverage((320.0, 240.0), 24.0))
+    img = img * (1.0 - cov[..., None]) + (np.array([93.0, 127.0, 96.0], np.float32) + (img - floor)) * cov[..., None]
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_low_contrast_band_reaches_lower_for_an_elliptical_outline():
+    """LowContrastParams.elliptical_min_sat_contrast (Detector item 13): dark paint on a brightly lit floor is
+    divided by the floor's brightness, so a plainly visible green disc reads a ring contrast of about 11 (measured
+    11.3), under the band's floor of 12; with its elliptical outline the band takes it from 9, and it is found at
+    its centre; the parallelogram of the same paint and contrast (11.5) is not, nor is the disc with the
+    elliptical floor at 12."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    P = DetectorParams()
+    at_12 = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
+        P.blob, low_contrast=dataclasses.replace(P.blob.low_contrast, elliptical_min_sat_contrast=12.0))))
+    for seed in range(2):
+        disc = _dark_green_on_a_lit_floor(seed=seed, parallelogram=False)
+        (d,) = MarkerDetector().detect(disc)       # measured at (319.9-320.0, 240.0), semi-major 24.1 px
+        assert d.color == "green" and math.hypot(d.u_px - 320.0, d.v_px - 240.0) < 0.3, d
+        assert abs(d.radius_px - 24.0) < 1.0
+        dets, rejected = at_12.detect_with_rejections(disc)
+        assert dets == [] and rejected.get("grown_contrast") == 1, (dets, rejected)
+        assert MarkerDetector().detect(_dark_green_on_a_lit_floor(seed=seed, parallelogram=True)) == []
 
 
 def _glare_and_flare_gains(with_it, without, *, seeds: range) -> tuple[dict, dict, list[tuple]]:

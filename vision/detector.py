@@ -143,10 +143,18 @@ class LowContrastParams:
     66-100 px semi-major (the markers 6-59 px), and red and yellow, whose band held red lens ghosts (5 of the 8
     false positives the first version added) and dry-grass patches on the approach images
     (tests/test_vision_detector.py::test_noise_specks_on_coloured_terrain_are_not_markers: 10 -> 15).
-    ``min_sat_contrast`` = inf turns it off.
+    A blob whose outline lies on its moment ellipse (item 17's test, EllipticalOutlineParams' limits) passes from
+    ``elliptical_min_sat_contrast`` (twenty-ninth session): dark paint on a brightly lit floor is divided by the
+    floor's brightness, and plainly visible discs under a light gradient read 9-12 (generator paper set 7's image
+    200: a green disc of 25 px, 93 / 128 / 96 DN on 150 / 159 / 173, at 11.3 against a noise floor of 8.2).
+    ``min_sat_contrast`` and ``elliptical_min_sat_contrast`` both at inf turn the band off.
     """
 
-    min_sat_contrast: float = 12.0  # ring contrast (0-255 chroma feature) at least this (range 0-20; inf: off)
+    min_sat_contrast: float = 12.0  # ring contrast (0-255 chroma feature) at least this (range 0-20; inf: off),
+    elliptical_min_sat_contrast: float = 9.0  # or this where the blob's outline is an ellipse (item 17's
+                                    # EllipticalOutlineParams limits; range 0-20; min_sat_contrast: off; twenty-ninth
+                                    # session, vision/README.md Detector item 13: 7 gave more markers but moved two
+                                    # found centres farther off)
     min_area_px: int = 60           # px, range 0-10000: the blob at least this large
     fill_lo: float = 0.80           # area / (pi a b) of the moment ellipse within [fill_lo, fill_hi] (range 0-2;
     fill_hi: float = 1.15           # BlobParams' band is 0.72-1.25)
@@ -1678,9 +1686,12 @@ class MarkerDetector:
                 # under the fixed floor but above the noise: a large elliptical blob that absorbs light still passes
                 lc = bp.low_contrast
                 if not (color in lc.colors and (grown or not lc.grown_only)
-                        and contrast >= max(lc.min_sat_contrast, noise_contrast)
+                        and contrast >= max(min(lc.min_sat_contrast, lc.elliptical_min_sat_contrast), noise_contrast)
                         and area >= lc.min_area_px and lc.fill_lo <= fill <= lc.fill_hi
-                        and a <= lc.max_semi_major_frac * full_w and not rect_fill > lc.max_rect_like):
+                        and a <= lc.max_semi_major_frac * full_w and not rect_fill > lc.max_rect_like
+                        and (contrast >= lc.min_sat_contrast or elliptical_outline(
+                            cnt, ellipse=ell, origin=(bx, by), area_px=area, min_area_px=ep.min_area_px,
+                            max_radius_spread=ep.max_radius_spread, smooth_fraction=ep.outline_smooth_fraction))):
                     reject("contrast")
                     return False
                 mc = min_channel(img[RY0:RY1, RX0:RX1])
