@@ -150,7 +150,7 @@ class LowContrastParams:
     ``min_sat_contrast`` and ``elliptical_min_sat_contrast`` both at inf turn the band off.
     """
 
-    min_sat_contrast: float = 12.0  # ring contrast (0-255 chroma feature) at least this (range 0-20; inf: off),
+    min_sat_contrast: float = 12.0  # ring contrast (0-255 chroma feature) at least this (range 0-20),
     elliptical_min_sat_contrast: float = 9.0  # or this where the blob's outline is an ellipse (item 17's
                                     # EllipticalOutlineParams limits; range 0-20; min_sat_contrast: off; twenty-ninth
                                     # session, vision/README.md Detector item 13: 7 gave more markers but moved two
@@ -1674,10 +1674,18 @@ class MarkerDetector:
                                   bp.min_raw_contrast_dn / bp.contrast_noise_k * self.params.features.ref_level
                                   / ring_divisor)
             ep = bp.elliptical
+            elliptical: bool | None = None      # whether the blob's outline is an ellipse (item 17), once computed
+
+            def outline_is_elliptical() -> bool:
+                nonlocal elliptical
+                if elliptical is None:
+                    elliptical = elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area,
+                                                    min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread,
+                                                    smooth_fraction=ep.outline_smooth_fraction)
+                return elliptical
+
             if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
-                    and elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area,
-                                           min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread,
-                                           smooth_fraction=ep.outline_smooth_fraction)):
+                    and outline_is_elliptical()):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
@@ -1689,9 +1697,7 @@ class MarkerDetector:
                         and contrast >= max(min(lc.min_sat_contrast, lc.elliptical_min_sat_contrast), noise_contrast)
                         and area >= lc.min_area_px and lc.fill_lo <= fill <= lc.fill_hi
                         and a <= lc.max_semi_major_frac * full_w and not rect_fill > lc.max_rect_like
-                        and (contrast >= lc.min_sat_contrast or elliptical_outline(
-                            cnt, ellipse=ell, origin=(bx, by), area_px=area, min_area_px=ep.min_area_px,
-                            max_radius_spread=ep.max_radius_spread, smooth_fraction=ep.outline_smooth_fraction))):
+                        and (contrast >= lc.min_sat_contrast or outline_is_elliptical())):
                     reject("contrast")
                     return False
                 mc = min_channel(img[RY0:RY1, RX0:RX1])
