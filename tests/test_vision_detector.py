@@ -1188,7 +1188,7 @@ def _outline_spread(mask: np.ndarray, smooth_fraction: float | None = None) -> f
 
     from vision.detector import EllipticalOutlineParams, _moment_ellipse, outline_radius_spread
     if smooth_fraction is None:
-        smooth_fraction = EllipticalOutlineParams().outline_smooth_fraction
+        smooth_fraction = EllipticalOutlineParams().outline.smooth_fraction
     cnt = max(cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
     x, y, w, h = cv2.boundingRect(cnt)
     return outline_radius_spread(cnt, ellipse=_moment_ellipse(cv2.moments(mask[y:y + h, x:x + w], True)),
@@ -1250,14 +1250,14 @@ def test_large_blob_with_an_elliptical_outline_needs_fewer_noise_sigmas():
     be with the spread limit lifted."""
     import dataclasses
 
-    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector
+    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector, OutlineShapeParams
     P = DetectorParams()
 
     def with_outline(outline):
         return MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(P.blob, elliptical=outline)))
 
     off = with_outline(EllipticalOutlineParams(contrast_noise_k=P.blob.contrast_noise_k))
-    no_spread_limit = with_outline(EllipticalOutlineParams(max_radius_spread=1.0))
+    no_spread_limit = with_outline(EllipticalOutlineParams(outline=OutlineShapeParams(max_radius_spread=1.0)))
     for seed in range(3):
         img = _dark_disc_and_box(seed=seed)
         dets = MarkerDetector().detect(img)
@@ -1290,7 +1290,7 @@ def test_elliptical_outline_needs_two_noise_sigmas_not_three():
 
 
 def test_elliptical_outline_spread_is_of_the_smoothed_radius():
-    """EllipticalOutlineParams.outline_smooth_fraction (Detector item 17): a dark green disc of 12 px whose edge
+    """OutlineShapeParams.smooth_fraction (Detector item 17): a dark green disc of 12 px whose edge
     is ragged (its radius jitters by 2 px from pixel to pixel, as a chroma threshold through a noisy soft edge
     cuts it) has an outline radius spread around the limit of 0.09 (masks of such discs: 0.087-0.102); the moving
     mean over 0.04 of the outline takes most of the jitter out (0.056-0.072), and the disc is found near its
@@ -1298,10 +1298,10 @@ def test_elliptical_outline_spread_is_of_the_smoothed_radius():
     (``test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square``)."""
     import dataclasses
 
-    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector
+    from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector, OutlineShapeParams
     P = DetectorParams()
     off = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
-        P.blob, elliptical=EllipticalOutlineParams(outline_smooth_fraction=0.0))))
+        P.blob, elliptical=EllipticalOutlineParams(outline=OutlineShapeParams(smooth_fraction=0.0)))))
     for seed in range(4):
         img = _dark_disc_and_box(seed=seed, box=False, disc_radius_px=12.0, edge_jitter_px=2.0)
         (d,) = MarkerDetector().detect(img)        # measured 0.2-0.5 px from (220, 240), radius 12.6-13.0 px

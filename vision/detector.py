@@ -143,7 +143,7 @@ class LowContrastParams:
     66-100 px semi-major (the markers 6-59 px), and red and yellow, whose band held red lens ghosts (5 of the 8
     false positives the first version added) and dry-grass patches on the approach images
     (tests/test_vision_detector.py::test_noise_specks_on_coloured_terrain_are_not_markers: 10 -> 15).
-    A blob whose outline lies on its moment ellipse (item 17's test, EllipticalOutlineParams' limits) passes from
+    A blob whose outline lies on its moment ellipse (item 17's test, EllipticalOutlineParams.outline) passes from
     ``elliptical_min_sat_contrast`` (twenty-ninth session): dark paint on a brightly lit floor is divided by the
     floor's brightness, and plainly visible discs under a light gradient read 9-12 (generator paper set 7's image
     200: a green disc of 25 px, 93 / 128 / 96 DN on 150 / 159 / 173, at 11.3 against a noise floor of 8.2).
@@ -152,7 +152,7 @@ class LowContrastParams:
 
     min_sat_contrast: float = 12.0  # ring contrast (0-255 chroma feature) at least this (range 0-20),
     elliptical_min_sat_contrast: float = 9.0  # or this where the blob's outline is an ellipse (item 17's
-                                    # EllipticalOutlineParams limits; range 0-20; min_sat_contrast: off; twenty-ninth
+                                    # EllipticalOutlineParams.outline; range 0-20; min_sat_contrast: off; twenty-ninth
                                     # session, vision/README.md Detector item 13: 7 gave more markers but moved two
                                     # found centres farther off)
     min_area_px: int = 60           # px, range 0-10000: the blob at least this large
@@ -167,6 +167,22 @@ class LowContrastParams:
                                     # (0-255; inf: no test)
     colors: tuple[str, ...] = ("blue", "green")   # the colours it applies to (any of COLORS)
     grown_only: bool = True         # only grown blobs (HysteresisParams); False: calibrated-mask blobs too
+
+
+@dataclass(frozen=True)
+class OutlineShapeParams:
+    """Which blobs have an elliptical outline (:func:`elliptical_outline`): the contrast test's fewer noise sigmas
+    (:class:`EllipticalOutlineParams`) and lower floor (:class:`LowContrastParams`), and the frame-surround
+    search's lower ratios (:class:`FrameSurroundParams`, :class:`VeiledPaintParams`) each hold one."""
+
+    min_area_px: int = 300          # px, range 0-100000: only blobs at least this large ...
+    max_radius_spread: float = 0.09  # ... whose outline's radius spread (:func:`outline_radius_spread`; a
+                                    # pixelised disc 0.01-0.05, a square 0.10, a half disc 0.15; range 0-1) is at
+                                    # most this (0.13 for both uses, tried in the twenty-eighth session, gave two
+                                    # false rescues on the paper sets 0-29) ...
+    smooth_fraction: float = 0.04   # ... taken of the outline radius's moving mean over this fraction of the
+                                    # outline's points (range 0-0.2; 0: off, as until the twenty-ninth session;
+                                    # vision/README.md Detector item 17)
 
 
 @dataclass(frozen=True)
@@ -187,16 +203,10 @@ class EllipticalOutlineParams:
     twenty-eighth session (three before; vision/README.md Detector item 17).
     """
 
-    min_area_px: int = 300          # px, range 0-100000: only blobs at least this large ...
-    max_radius_spread: float = 0.09  # ... whose outline's radius spread (:func:`outline_radius_spread`; a
-                                    # pixelised disc 0.01-0.05, a square 0.10, a half disc 0.15; range 0-1) is at
-                                    # most this ...
+    outline: OutlineShapeParams = field(default_factory=OutlineShapeParams)  # blobs with an elliptical outline ...
     contrast_noise_k: float = 2.0   # ... need this many noise sigmas in both noise tests instead of
                                     # BlobParams.contrast_noise_k, and min_raw_contrast_dn scaled alike (range 0-10;
                                     # BlobParams.contrast_noise_k: off)
-    outline_smooth_fraction: float = 0.04  # the spread is of the outline radius's moving mean over this fraction
-                                    # of the outline's points (range 0-0.2; 0: off, as until the twenty-ninth
-                                    # session; vision/README.md Detector item 17)
 
 
 @dataclass(frozen=True)
@@ -579,7 +589,7 @@ class VeiledPaintParams:
       ground is darker in every channel);
     - the blob is more colourful than its ring in its own sRGB chroma (max - min): ``min_own_excess_dn`` above
       the ring's median and ``min_own_ratio`` times it (``elliptical_min_own_ratio`` where its outline is an
-      ellipse: :func:`elliptical_outline` with FrameSurroundParams' limits), and ``min_own_over_ring_q75_dn``
+      ellipse: :func:`elliptical_outline` by FrameSurroundParams.elliptical_outline), and ``min_own_over_ring_q75_dn``
       above the ring's 75th percentile (a shadow's or a tinted region's edge leaves part of the ring as colourful
       as the blob);
     - it absorbs: the median of min(R, G, B) ``min_absorbed_dn`` below the ring's (an additive ghost only lifts);
@@ -631,7 +641,7 @@ class FrameSurroundParams:
     ``min_ring_contrast_k`` times it above the ring's mean and ``min_ring_ratio`` times the ring's mean (the
     surround's median follows a large tinted region such as grass only in part, so its edges leave weaker,
     ragged blobs with a tinted ring); ``elliptical_min_ring_ratio`` times it where the blob's outline is an ellipse
-    (:func:`elliptical_outline`: ``elliptical_min_area_px``, ``elliptical_max_radius_spread``): a region's edge is
+    (:func:`elliptical_outline` by ``elliptical_outline``'s limits): a region's edge is
     not, while paint under a lens-flare ghost or halo lies on a floor that the ghost tints too, against the 120 px
     surround.  Of a colour's passing blobs the one of most chroma is kept, one per colour.
     Only around markers already found (``reach_radii``): the layout puts the others there, and a frame in which
@@ -662,12 +672,9 @@ class FrameSurroundParams:
     min_ring_contrast_k: float = 1.5  # ... this many times the threshold above the ring's mean ...
     min_ring_ratio: float = 2.0     # ... and this many times the ring's mean (range 1-10) ...
     elliptical_min_ring_ratio: float = 1.3  # ... or this many, where the blob's outline is an ellipse (range 1-10;
-                                    # min_ring_ratio: off; vision/README.md, Detector item 14): a blob of at least
-    elliptical_min_area_px: int = 300       # ... this many pixels (range 0-100000) whose outline's radius spread
-    elliptical_max_radius_spread: float = 0.09  # (:func:`outline_radius_spread`) is at most this (range 0-1;
-                                    # 0.13, tried with item 17's limit at 0.13 too, gave two false rescues on the
-                                    # paper sets 0-29), of the outline radius's moving mean over
-    elliptical_outline_smooth_fraction: float = 0.04  # this fraction of its points (range 0-0.2; 0: off; item 17)
+                                    # min_ring_ratio: off; vision/README.md, Detector item 14) ...
+    elliptical_outline: OutlineShapeParams = field(default_factory=OutlineShapeParams)  # ... by these limits (and
+                                    # VeiledPaintParams.elliptical_min_own_ratio's)
     score: float = 0.3              # the detection's score (normal detections score 0.5-1)
     noise_row_step: int = 16        # rows, range 1-32: the noise of d's chroma is measured on every this-many-th row
     veiled: VeiledPaintParams = field(default_factory=VeiledPaintParams)   # the second search, without the sign test
@@ -848,15 +855,13 @@ def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float
 
 
 def elliptical_outline(outline: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
-                       origin: tuple[int, int], area_px: float, min_area_px: int, max_radius_spread: float,
-                       smooth_fraction: float) -> bool:
+                       origin: tuple[int, int], area_px: float, limits: OutlineShapeParams) -> bool:
     """Whether a blob of ``area_px`` pixels, its outer contour ``outline`` and its moment ellipse ``ellipse``
-    (centre relative to ``origin``, as :func:`outline_radius_spread` takes them), has ``min_area_px`` pixels or
-    more and an outline on its moment ellipse: :func:`outline_radius_spread` (smoothed over ``smooth_fraction``
-    of the outline) at most ``max_radius_spread`` (:class:`EllipticalOutlineParams`; the frame-surround search's
-    ``elliptical_*`` limits)."""
-    return area_px >= min_area_px and outline_radius_spread(
-        outline, ellipse=ellipse, origin=origin, smooth_fraction=smooth_fraction) <= max_radius_spread
+    (centre relative to ``origin``, as :func:`outline_radius_spread` takes them), has ``limits.min_area_px``
+    pixels or more and an outline on its moment ellipse: :func:`outline_radius_spread` (smoothed over
+    ``limits.smooth_fraction`` of the outline) at most ``limits.max_radius_spread``."""
+    return area_px >= limits.min_area_px and outline_radius_spread(
+        outline, ellipse=ellipse, origin=origin, smooth_fraction=limits.smooth_fraction) <= limits.max_radius_spread
 
 
 def _outer_contour(blob: np.ndarray) -> np.ndarray:
@@ -1680,8 +1685,7 @@ class MarkerDetector:
                 nonlocal elliptical
                 if elliptical is None:
                     elliptical = elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area,
-                                                    min_area_px=ep.min_area_px, max_radius_spread=ep.max_radius_spread,
-                                                    smooth_fraction=ep.outline_smooth_fraction)
+                                                    limits=ep.outline)
                 return elliptical
 
             if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
@@ -2103,9 +2107,7 @@ class MarkerDetector:
             return value >= ratio * ring_value or (
                 value >= elliptical_ratio * ring_value
                 and elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area,
-                                       min_area_px=fp.elliptical_min_area_px,
-                                       max_radius_spread=fp.elliptical_max_radius_spread,
-                                       smooth_fraction=fp.elliptical_outline_smooth_fraction))
+                                       limits=fp.elliptical_outline))
 
         def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
