@@ -463,6 +463,21 @@ def _disc_coverage(centre: tuple[float, float], radius_px: float) -> np.ndarray:
     return _coverage(lambda x, y: np.hypot(x - centre[0], y - centre[1]) <= radius_px)
 
 
+def _parallelogram_coverage(centre: tuple[float, float], radius_px: float) -> np.ndarray:
+    """:func:`_coverage` of a parallelogram of the disc of ``radius_px``'s area around ``centre``: a square sheared
+    by 0.7 along x (an occluder box seen obliquely; it does not fill its rotated rectangle, so the box test passes
+    it)."""
+    half = math.sqrt(math.pi) * radius_px / 2.0
+    return _coverage(lambda x, y: (np.abs((x - centre[0]) - 0.7 * (y - centre[1])) < half)
+                     & (np.abs(y - centre[1]) < half))
+
+
+def _painted(img: np.ndarray, *, floor: np.ndarray, paint, cov: np.ndarray) -> np.ndarray:
+    """``img`` (float, the ``floor`` colour plus its noise) with ``paint`` over the coverage ``cov`` (H x W x 1):
+    the paint keeps the floor's noise."""
+    return img * (1.0 - cov) + (np.array(paint, np.float32) + (img - floor)) * cov
+
+
 def _marker_on_ghost(*, marker: bool, seed: int, ghost_rgb=(45.0, 8.0, 5.0), ghost_centre=(300.0, 240.0),
                      ghost_radius_px=70.0, marker_centre=(345.0, 262.0), marker_radius_px=14.0) -> np.ndarray:
     """A gray floor with a soft additive red lens ghost (the renderer's disc profile) and, if ``marker``, a red
@@ -796,7 +811,7 @@ def _washed_out_disc(*, seed: int, paint: bool) -> np.ndarray:
     img = floor + rng.normal(0.0, 1.5, (480, 640, 1)).astype(np.float32)
     cov = _disc_coverage((320.0, 240.0), 22.0)[..., None]
     if paint:
-        img = img * (1.0 - cov) + (np.array([150.0, 165.0, 195.0], np.float32) + (img - floor)) * cov
+        img = _painted(img, floor=floor, paint=(150.0, 165.0, 195.0), cov=cov)
     else:
         img = img + np.array([0.0, 25.0, 65.0], np.float32) * cov
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
@@ -833,10 +848,8 @@ def _dark_green_on_a_lit_floor(*, seed: int, parallelogram: bool) -> np.ndarray:
     rng = np.random.default_rng(seed)
     floor = np.array([150.0, 158.0, 172.0], np.float32)
     img = floor + rng.normal(0.0, 2.5, (480, 640, 3)).astype(np.float32)
-    half = math.sqrt(math.pi) * 24.0 / 2.0
-    cov = (_coverage(lambda x, y: (np.abs((x - 320.0) - 0.7 * (y - 240.0)) < half) & (np.abs(y - 240.0) < half))
-           if parallelogram else _disc_coverage((320.0, 240.0), 24.0))
-    img = img * (1.0 - cov[..., None]) + (np.array([93.0, 127.0, 96.0], np.float32) + (img - floor)) * cov[..., None]
+    cov = (_parallelogram_coverage if parallelogram else _disc_coverage)((320.0, 240.0), 24.0)
+    img = _painted(img, floor=floor, paint=(93.0, 127.0, 96.0), cov=cov[..., None])
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1038,6 +1051,7 @@ def test_frame_surround_takes_an_elliptical_blob_whose_ring_a_ghost_tints_as_wel
         else:
             assert blues["default"] == [], blues
 
+
 def _ellipse_blob(*, centre: tuple[int, int], axes: tuple[int, int], angle_deg: float = 0.0,
                   canvas: tuple[int, int] = (200, 320)) -> tuple[int, int, np.ndarray]:
     """(x, y, 0/1 pixels) of a filled ellipse's bounding-box crop on a canvas, as the detector keeps a blob."""
@@ -1183,7 +1197,7 @@ def test_pieces_of_one_marker_are_one_detection():
 
 
 def _outline_spread(mask: np.ndarray, smooth_fraction: float | None = None) -> float:
-    """outline_radius_spread of a 0/1 mask's blob, smoothed as EllipticalOutlineParams smooths it by default."""
+    """outline_radius_spread of a 0/1 mask's blob, smoothed as OutlineShapeParams smooths it by default."""
     import cv2
 
     from vision.detector import EllipticalOutlineParams, _moment_ellipse, outline_radius_spread
@@ -1228,7 +1242,6 @@ def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 
     rng = np.random.default_rng(seed)
     floor = np.array([30.0, 30.0, 30.0], np.float32)
     img = floor + rng.normal(0.0, 1.0, (480, 640, 1)).astype(np.float32)
-    half = math.sqrt(math.pi) * 20.0 / 2.0
     if edge_jitter_px > 0.0:
         jitter = rng.normal(0.0, edge_jitter_px, (480, 640)).astype(np.float32)
         shapes = [_coverage(lambda x, y: np.hypot(x - 220.0, y - 240.0)
@@ -1236,10 +1249,9 @@ def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 
     else:
         shapes = [_disc_coverage((220.0, 240.0), disc_radius_px)]
     if box:
-        shapes.append(_coverage(lambda x, y: (np.abs((x - 420.0) - 0.7 * (y - 240.0)) < half)
-                                & (np.abs(y - 240.0) < half)))
+        shapes.append(_parallelogram_coverage((420.0, 240.0), 20.0))
     for cov in shapes:
-        img = img * (1.0 - cov[..., None]) + (np.array(paint, np.float32) + (img - floor)) * cov[..., None]
+        img = _painted(img, floor=floor, paint=paint, cov=cov[..., None])
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -1270,7 +1282,6 @@ def test_large_blob_with_an_elliptical_outline_needs_fewer_noise_sigmas():
         assert sorted(round(d.u_px) for d in no_spread_limit.detect(img)) == [220, 420]
 
 
-
 def test_elliptical_outline_needs_two_noise_sigmas_not_three():
     """EllipticalOutlineParams.contrast_noise_k = 2 (3 until the twenty-eighth session): the dark green disc of
     ``_dark_disc_and_box`` with a raw chroma of 6 levels (paint 27 / 33 / 28 DN on 30), between 2 and 3 sigmas of
@@ -1294,8 +1305,8 @@ def test_elliptical_outline_spread_is_of_the_smoothed_radius():
     is ragged (its radius jitters by 2 px from pixel to pixel, as a chroma threshold through a noisy soft edge
     cuts it) has an outline radius spread around the limit of 0.09 (masks of such discs: 0.087-0.102); the moving
     mean over 0.04 of the outline takes most of the jitter out (0.056-0.072), and the disc is found near its
-    centre; with the smoothing off it fails the contrast test.  Squares and parallelograms keep a smoothed spread over 0.10
-    (``test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square``)."""
+    centre; with the smoothing off it fails the contrast test.  Squares and parallelograms keep a smoothed spread
+    over 0.10 (``test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square``)."""
     import dataclasses
 
     from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector, OutlineShapeParams
@@ -1308,6 +1319,7 @@ def test_elliptical_outline_spread_is_of_the_smoothed_radius():
         assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 1.0, d
         dets, rejected = off.detect_with_rejections(img)
         assert dets == [] and rejected.get("contrast") == 1, (dets, rejected)
+
 
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
     """A floor (100 DN, noise 2 DN) whose part right of x = 338.2 (0.7 of the disc's radius past its centre) is
