@@ -104,8 +104,9 @@ class CameraFrame:
     R_cam_to_runway: Mat3           # true camera orientation, OpenCV camera axes to runway axes
 
 
-DETECTION_SOURCES = ("blob", "split", "merged", "surround", "frame_surround", "paper")   # MarkerDetection.source
-RESCUE_SOURCES = ("surround", "frame_surround")   # ... of the searches relative to the surround (score 0.3)
+DETECTION_SOURCES = ("blob", "split", "merged", "surround", "frame_surround", "paper",
+                     "tinted")   # MarkerDetection.source
+RESCUE_SOURCES = ("surround", "frame_surround", "tinted")   # ... of the rescue searches (score 0.3)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,7 +130,9 @@ class MarkerDetection:
     # "split", the high-chroma core of a blob that failed a test; "merged", the core of a marker that passed
     # merged with a weaker patch of its hue; "surround", the tracked search relative to the surround in a
     # predicted window; "frame_surround", the whole-frame search relative to the surround next to markers found;
-    # "paper", the seed paper's Hough pipeline.  The two surround searches are rescues: they score 0.3.
+    # "tinted", a blob between the colours' hue ranges classified by its difference from its ring (paint under
+    # coloured light); "paper", the seed paper's Hough pipeline.  The two surround searches and the tinted one
+    # are rescues: they score 0.3.
     source: str = "blob"
 
     def __post_init__(self) -> None:

@@ -110,3 +110,57 @@ def test_the_committed_hue_edges_are_the_best_edges_of_the_widening_curves_recor
             assert moves == sorted(set(moves)) and moves[-1] <= room[c][side]
             keep = best_edge(moves, t["found"], t["false"], false_weight=p["false_weight"])
             assert b[side] == t["edge"][moves.index(keep)]
+
+
+def _marker_truth(*, color: str, x0: int, y0: int, mask: np.ndarray, visible: float = 1.0):
+    from vision.render_eval import RenderTruth
+    return RenderTruth(color=color, index=0, u_px=x0 + mask.shape[1] / 2, v_px=y0 + mask.shape[0] / 2,
+                       bbox=(x0, y0, x0 + mask.shape[1], y0 + mask.shape[0]), mask=mask, visible_fraction=visible)
+
+
+def test_difference_hue_is_the_paints_under_added_light_and_none_for_clipped_paint():
+    """Step 3b: a blue disc (linear 0.02 / 0.05 / 0.35) on a gray floor (0.2) under red light added over both
+    (+0.25 / 0.04 / 0.02, linear: pixels purple, past blue's calibrated range) has the difference hue of the same
+    disc without the light, within two levels (the sRGB steps), in blue's committed difference range; a
+    white-clipped disc (1.2 on 0.95) has no hue and gives no sample; a partly hidden marker gives none either."""
+    import cv2
+
+    from tests.photo_synth import linear_to_srgb
+    from vision.calibrate import difference_hues
+    from vision.detector import ColorThresholds, _hue_lut
+    yy, xx = np.mgrid[0:41, 0:41]
+    mask = (xx - 20) ** 2 + (yy - 20) ** 2 <= 18 ** 2
+    hues = {}
+    for name, floor, paint, light in (("plain", 0.2, (0.02, 0.05, 0.35), (0.0, 0.0, 0.0)),
+                                      ("lit", 0.2, (0.02, 0.05, 0.35), (0.25, 0.04, 0.02)),
+                                      ("clipped", 0.95, (1.2, 1.2, 1.2), (0.0, 0.0, 0.0))):
+        lin = np.full((120, 160, 3), floor)
+        lin[40:81, 60:101][mask] = paint
+        img = np.rint(linear_to_srgb(np.clip(lin + np.array(light), 0.0, 1.0)) * 255.0).astype(np.uint8)
+        if name == "lit":
+            hsv = cv2.cvtColor(img[60:61, 80:81], cv2.COLOR_RGB2HSV_FULL)[0, 0]
+            assert 187 <= hsv[0] <= 243, hsv               # purple: between blue's calibrated range and red's
+        truths = [_marker_truth(color="blue", x0=60, y0=40, mask=mask)]
+        hues[name] = difference_hues([(img, truths)], ring_px=3, min_px=20, min_relative_chroma=0.1)["blue"]
+        hidden = [_marker_truth(color="blue", x0=60, y0=40, mask=mask, visible=0.7)]
+        assert len(difference_hues([(img, hidden)], ring_px=3, min_px=20, min_relative_chroma=0.1)["blue"]) == 0
+    assert len(hues["plain"]) == len(hues["lit"]) == 1 and len(hues["clipped"]) == 0, hues
+    assert abs(hues["plain"][0] - hues["lit"][0]) <= 2, hues             # measured 167 and 166
+    assert _hue_lut(ColorThresholds.load().difference["blue"])[int(hues["lit"][0])], hues
+
+
+def test_the_committed_difference_ranges_are_disjoint_and_hold_each_paints_own_hue():
+    """Step 3b's ranges (``difference_hue``) do not overlap, and each holds the hue of its colour's pixel range's
+    middle (against a neutral ground a paint's difference keeps roughly its own hue)."""
+    from vision.detector import ColorThresholds, _hue_lut
+    th = ColorThresholds.load()
+    owners = np.zeros(256, int)
+    for c in COLORS:
+        owners += _hue_lut(th.difference[c]) > 0
+    assert owners.max() == 1
+    data = json.loads(DEFAULT_THRESHOLDS_PATH.read_text(encoding="utf-8"))
+    for c in COLORS:
+        lo, hi = data["blob"][c]["pixel_hue"]
+        middle = (lo + ((hi - lo) % 256) // 2) % 256
+        assert _hue_lut(th.difference[c])[middle], (c, middle, th.difference[c])
+        assert sum(data["blob"][c]["difference_markers"].values()) >= 100

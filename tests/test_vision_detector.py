@@ -954,6 +954,17 @@ def _srgb8_with_noise(linear: np.ndarray) -> np.ndarray:
     return np.clip(linear_to_srgb(np.clip(linear, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
 
 
+def _found_beside_the_red_marker(img: np.ndarray, detectors: dict, *, color: str) -> dict[str, list]:
+    """Each named detector's detections of ``color`` in ``img`` (a frame of :func:`_floor_with_a_red_marker`),
+    after asserting that each finds the red marker as a colour blob and nothing else red."""
+    out = {}
+    for name, det in detectors.items():
+        found = det.detect(img)
+        assert [(d.color, d.source) for d in found if d.color == "red"] == [("red", "blob")], (name, found)
+        out[name] = [d for d in found if d.color == color]
+    return out
+
+
 def _veiled_green_frame(*, green: str) -> np.ndarray:
     """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and at (210, 110) green ``"paint"``
     (albedo 0.05 / 0.30 / 0.07) or a ``"ghost"`` of green light (+0.12 G, +0.02 B) or ``"nothing"``, all under a
@@ -986,10 +997,8 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
         with_it.params.frame_surround, veiled=dataclasses.replace(vp, min_absorbed_dn=-255.0))))
     for green in ("paint", "ghost", "nothing"):
         img = _veiled_green_frame(green=green)
-        for det in (with_it, without, no_absorption):
-            assert [(d.color, d.source) for d in det.detect(img) if d.color == "red"] == [("red", "blob")]
-        greens = {name: [d for d in det.detect(img) if d.color == "green"]
-                  for name, det in (("with", with_it), ("without", without), ("no_absorption", no_absorption))}
+        greens = _found_beside_the_red_marker(img, {"with": with_it, "without": without,
+                                                    "no_absorption": no_absorption}, color="green")
         assert greens["without"] == [], greens
         if green == "paint":
             (d,) = greens["with"]
@@ -1027,11 +1036,13 @@ def _ghost_tinted_frame(*, shape: str) -> np.ndarray:
 def test_frame_surround_takes_an_elliptical_blob_whose_ring_a_ghost_tints_as_well():
     """A lens-flare ghost over a marker tints its ring too, against the frame's surround: the blob of d stands less
     than twice its ring's chroma (FrameSurroundParams.min_ring_ratio).  An elliptical outline needs 1.3 times only
-    (elliptical_min_ring_ratio), a triangle of the same paint (a region's edge, not a disc) still twice."""
+    (elliptical_min_ring_ratio), a triangle of the same paint (a region's edge, not a disc) still twice.  The
+    tinted-paint stage is off here: it finds the disc before this search runs
+    (test_paint_between_two_colour_ranges_is_classified_by_its_difference_from_its_ring)."""
     import dataclasses
 
     from vision.detector import MarkerDetector
-    default = MarkerDetector()
+    default = _tinted(enabled=False)
     fp = default.params.frame_surround
     two = MarkerDetector(params=dataclasses.replace(default.params, frame_surround=dataclasses.replace(
         fp, elliptical_min_ring_ratio=fp.min_ring_ratio, veiled=dataclasses.replace(
@@ -1488,3 +1499,101 @@ def test_cyan_clipped_blob_is_blue_where_a_green_marker_shows_green_paint_does_n
     assert sorted(d.color for d in off.detect(both)) == ["green", "green"]
     alone = on.detect(_overexposed_frame(with_green=False))
     assert [d.color for d in alone] == ["green"] and abs(alone[0].u_px - 220.5) < 1.0
+
+
+def _under_a_red_ghost(*, patch: str, ghost_rgb=(1.0, 0.15, 0.08), ghost_level: float = 0.2) -> np.ndarray:
+    """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and, at (210, 110), a ground disc of 20 px
+    seen at 49 degrees of ``"blue"`` paint (0.04 / 0.10 / 0.35), ``"green"`` paint (0.05 / 0.30 / 0.07),
+    ``"yellow"`` paint (0.45 / 0.38 / 0.03), ``"light"`` (blue light added, +0.03 / 0.06 / 0.3) or ``"nothing"``,
+    under a soft disc of lens-flare light (``ghost_level`` x ``ghost_rgb``, radius 45 px) centred on it, in linear
+    light; 1 level of noise."""
+    yy, xx, albedo = _floor_with_a_red_marker()
+    disc = (xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 20.0 ** 2
+    light = np.zeros_like(albedo)
+    paints = {"blue": (0.04, 0.10, 0.35), "green": (0.05, 0.30, 0.07), "yellow": (0.45, 0.38, 0.03)}
+    if patch in paints:
+        albedo[disc] = paints[patch]
+    elif patch == "light":
+        light[disc] = (0.03, 0.06, 0.3)
+    ghost = ghost_level / (1.0 + np.exp(np.minimum((np.hypot(xx - 210, yy - 110) - 45.0) / 5.0, 50.0)))
+    return _srgb8_with_noise(albedo + light + ghost[..., None] * np.array(ghost_rgb))
+
+
+def _tinted(**changes):
+    """The default detector with TintedPaintParams changed by ``changes``; frame_surround=False also turns the
+    frame-surround search off (it finds some of the same paint)."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    p = DetectorParams()
+    fs = changes.pop("frame_surround", True)
+    return MarkerDetector(params=dataclasses.replace(p, tinted=dataclasses.replace(p.tinted, **changes),
+                                                     frame_surround=dataclasses.replace(p.frame_surround, enabled=fs)))
+
+
+def test_paint_between_two_colour_ranges_is_classified_by_its_difference_from_its_ring():
+    """Blue paint under a red flare ghost reads purple (a hue between blue's range and red's): no colour mask holds
+    it, and its difference from its ring, where the ghost's light cancels, is blue's: a "tinted" blue detection at
+    the disc's centre.  Blue light added in its place (a ghost inside the ghost) reads as purple and differs from
+    its ring as blue does, but lifts the min channel where paint absorbs: not a marker, though it is one without
+    that test (TintedPaintParams.min_absorbed_dn).  Nothing there: nothing found."""
+    default, off, no_absorption = (_tinted(frame_surround=False), _tinted(enabled=False, frame_surround=False),
+                                   _tinted(min_absorbed_dn=-255.0, frame_surround=False))
+    for patch in ("blue", "light", "nothing"):
+        img = _under_a_red_ghost(patch=patch)
+        blues = _found_beside_the_red_marker(img, {"default": default, "off": off, "no_absorption": no_absorption},
+                                             color="blue")
+        assert blues["off"] == [], blues
+        if patch == "nothing":
+            assert blues["default"] == blues["no_absorption"] == [], blues
+            continue
+        if patch == "blue":
+            (d,) = blues["default"]                        # measured at (210.5, 110.5), the disc's centre
+            assert d.source == "tinted" and d.score == 0.3 and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
+            assert abs(d.radius_px - 20.0) < 2.0, d
+        else:
+            assert blues["default"] == [], blues
+            (d,) = blues["no_absorption"]
+            assert d.source == "tinted" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
+
+
+def test_green_paint_read_yellow_under_red_light_is_relabelled_green():
+    """Green paint under a red flare ghost (+0.2 x (1, 0.05, 0)) reads yellow: its pixels pass yellow's mask and
+    tests.  Its difference from its ring is green's (the ghost cancels): relabelled green, at its centre.  Yellow
+    paint under the same light stays yellow: it reflects red as well as green, so its difference stays yellow's."""
+    default, off = _tinted(), _tinted(relabel_pairs=())
+    for paint in ("green", "yellow"):
+        img = _under_a_red_ghost(patch=paint, ghost_rgb=(1.0, 0.05, 0.0))
+        found = {name: [(d.color, d.source) for d in det.detect(img) if d.color != "red"]
+                 for name, det in (("default", default), ("off", off))}
+        assert found["off"] == [("yellow", "blob")], found
+        assert found["default"] == [(paint, "blob")], found
+        (d,) = [d for d in default.detect(img) if d.color == paint]
+        assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
+
+
+def test_tinted_paint_needs_difference_ranges_and_valid_pairs():
+    """The stage needs ColorThresholds.difference (the calibration's step 3b) and pairs of two colours: refused at
+    construction with a message saying what to do."""
+    import dataclasses
+
+    from vision.detector import ColorThresholds, MarkerDetector
+    th = ColorThresholds.load()
+    with pytest.raises(ValueError, match="vision.calibrate"):
+        MarkerDetector(thresholds=dataclasses.replace(th, difference={}))
+    with pytest.raises(ValueError, match="relabel_pairs"):
+        _tinted(relabel_pairs=(("yellow", "purple"),))
+    assert _tinted(enabled=False).params.tinted.enabled is False
+
+
+def test_hue_gaps_are_the_hues_between_neighbouring_ranges_wrapping_through_zero():
+    """The tinted-paint stage's gaps: every hue in no range, numbered upward from the lowest range's upper end,
+    each with the colours below and above it; one gap may wrap through 0."""
+    from vision.detector import ColorRange, _hue_gaps
+    ranges = (("a", ColorRange(hue_lo=20, hue_hi=60, sat_min=0, val_min=0)),
+              ("b", ColorRange(hue_lo=100, hue_hi=200, sat_min=0, val_min=0)))
+    gap, index, neighbours = _hue_gaps(ranges)
+    assert neighbours == (("a", "b"), ("b", "a"))
+    assert set(np.flatnonzero(index == 0)) == set(range(61, 100))
+    assert set(np.flatnonzero(index == 1)) == set(range(201, 256)) | set(range(0, 20))
+    assert set(np.flatnonzero(gap == 255)) == set(np.flatnonzero(index >= 0))

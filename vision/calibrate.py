@@ -39,6 +39,16 @@ Procedure (reproducible: fixed seeds, printed summary):
    rate cannot see what the detector's shape, border and contrast tests do
    to a blob, and its floors lost markers (blue 94 found 27 fewer of the
    bench's 300 paper-geometry images than 40; see vision/README.md).
+3b. Blob pipeline, difference hue, per colour: for each fully visible marker of every calibration image (both
+   sources) with 20 px or more inside its mask eroded by one pixel, the difference of its linear radiance from a
+   3 px ring around it (the ring leaving out every marker's mask), medians per channel,
+   d = L(marker) - L(ring) (``vision.detector.ring_difference``), where its chroma max(d) - min(d) is at least
+   0.1 of the ring's brightest channel (a clipped marker's d has no hue); its hue
+   (``vision.detector.difference_hue``) over both sources with equal weight, circular 0.5-99.5 percentiles,
+   overlaps split at their midpoint (``difference_hue``; the markers counted in ``difference_markers``).  Light
+   added over a marker and its ring alike cancels in d: ``TintedPaintParams`` classifies by it the blobs
+   between the hue ranges (blue paint under a pink flare ghost reads purple) and relabels yellow detections on
+   green paint.  The ground truth alone sets it, no detector run.
 4. Blob pipeline, chroma floor, per colour, from detections: the detector
    (``vision.detector.MarkerDetector`` with its default parameters but
    the stages that repair large blobs off, :func:`mask_detector`; V floor 0)
@@ -102,8 +112,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, ColorRange, ColorThresholds, DetectorParams,
-                             MarkerDetector, PaperColorRange, color_features, normalized_rgb)
+from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, BlobParams, ColorRange, ColorThresholds,
+                             DetectorParams, MarkerDetector, PaperColorRange, TintedPaintParams, color_features,
+                             difference_hue, normalized_rgb, ring_difference)
 
 
 @dataclass(frozen=True)
@@ -128,6 +139,8 @@ class CalibrationParams:
     hue_widen_levels: tuple[int, ...] = (4, 8, 12, 16, 20, 24, 28)   # hue edge moves tried (0-255 scale; 28 is
                                     # 40 deg), each capped at the middle of the gap to the neighbouring colour
     false_weight: float = 1.0       # a false detection's cost in missed markers when an edge is widened (range 0-10)
+    difference_pct: tuple[float, float] = (0.5, 99.5)   # percentiles of the difference hue range (step 3b)
+    difference_min_px: int = 20     # px, range 1-10000: a marker's pixels (eroded as in step 2) for a difference
 
 
 def _load_synth():
@@ -267,16 +280,64 @@ def _equal_mix(arrays: list[np.ndarray], rng: np.random.Generator) -> np.ndarray
 
 def blob_hue_ranges(sources: dict[str, tuple[dict, dict]], params: CalibrationParams) -> dict[str, tuple[int, int]]:
     """Per colour: the integer hue range (lo, hi; lo > hi wraps through 0) from both sources, equal weight."""
-    rng = np.random.default_rng(params.seed)
-    hues = {}
+    per_color = {}
     for color in COLORS:
-        per_src = []
+        per_color[color] = []
         for marker, _ in sources.values():
             mh = marker[color]["feat"].astype(np.int32)
-            per_src.append(mh[mh[:, 1] >= params.hue_sat_floor, 0].astype(float))
-        hues[color] = list(_circular_range(_equal_mix(per_src, rng), 256.0, params.hue_pct))
+            per_color[color].append(mh[mh[:, 1] >= params.hue_sat_floor, 0].astype(float))
+    return _hue_ranges(per_color, pct=params.hue_pct, rng=np.random.default_rng(params.seed))
+
+
+def _hue_ranges(per_color: dict[str, list[np.ndarray]], *, pct: tuple[float, float],
+                rng: np.random.Generator) -> dict[str, tuple[int, int]]:
+    """Per colour: the integer circular percentile range ``pct`` (0-255 hues; lo > hi wraps through 0) of its hues
+    from each source (``per_color``: colour -> one array per source), equal weight, overlaps split."""
+    hues = {c: list(_circular_range(_equal_mix(arrays, rng), 256.0, pct)) for c, arrays in per_color.items()}
     _split_overlaps(hues, 256.0)
     return {c: (int(np.ceil(lo)) % 256, int(np.floor(hi)) % 256) for c, (lo, hi) in hues.items()}
+
+
+def difference_hues(pairs: list, *, ring_px: int, min_px: int, min_relative_chroma: float) -> dict[str, np.ndarray]:
+    """Per colour: the hue of each fully visible, scored marker's difference from its ring
+    (``vision.detector.ring_difference`` and ``difference_hue``: the marker's mask, eroded by one pixel as the
+    sampled pixels are where it is 7 px or more across, against a ring of ``ring_px`` around it that leaves out
+    every marker's mask) over the ``(image, truths)`` pairs, where the eroded mask keeps ``min_px`` pixels and the
+    difference has a hue: a chroma max(d) - min(d) of ``min_relative_chroma`` of the ring's brightest channel (as
+    ``TintedPaintParams`` asks of a blob; a clipped or washed-out marker's d is near zero)."""
+    out: dict[str, list[int]] = {c: [] for c in COLORS}
+    for img, truths in pairs:
+        H, W = img.shape[:2]
+        markers = np.zeros((H, W), np.uint8)
+        for t in truths:
+            x0, y0, x1, y1 = t.bbox
+            if x0 >= 0 and y0 >= 0 and x1 <= W and y1 <= H:
+                markers[y0:y1, x0:x1] |= t.mask.astype(np.uint8)
+        for t in truths:
+            x0, y0, x1, y1 = t.bbox
+            if not t.scored or t.visible_fraction < 1.0 or x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+                continue
+            mk = t.mask.astype(np.uint8)
+            if min(mk.shape) >= 7:
+                mk = cv2.erode(mk, np.ones((3, 3), np.uint8))
+            if cv2.countNonZero(mk) < min_px:
+                continue
+            rd = ring_difference(img, blob=mk, x=x0, y=y0, ring_px=ring_px, exclude=markers)
+            if rd is not None and rd[0].max() - rd[0].min() >= min_relative_chroma * max(float(rd[1].max()), 1.0):
+                out[t.color].append(difference_hue(rd[0]))
+    return {c: np.asarray(v, float) for c, v in out.items()}
+
+
+def difference_hue_ranges(images: dict[str, list], params: CalibrationParams
+                          ) -> tuple[dict[str, tuple[int, int]], dict[str, dict[str, int]]]:
+    """Per colour: the difference hue range (step 3b; lo > hi wraps through 0) from both sources, equal weight,
+    and the number of markers each source gave it."""
+    ring_px, min_chroma = BlobParams().ring_px, TintedPaintParams().min_relative_chroma
+    per_src = {src: difference_hues(pairs, ring_px=ring_px, min_px=params.difference_min_px,
+                                    min_relative_chroma=min_chroma) for src, pairs in images.items()}
+    per_color = {c: [per_src[src][c] for src in images] for c in COLORS}
+    counts = {c: {src: int(len(per_src[src][c])) for src in images} for c in COLORS}
+    return _hue_ranges(per_color, pct=params.difference_pct, rng=np.random.default_rng(params.seed)), counts
 
 
 def pixel_criterion(sources: dict[str, tuple[dict, dict]], hues: dict[str, tuple[int, int]],
@@ -387,7 +448,10 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     relative to the surround around the markers found (``FrameSurroundParams``) -- and the relabelling of green and
     blue blobs by their channel order and by their clipping (``BlobParams.channel_order_pair``, which turns both
     off), which hands one colour's detections to
-    the other, and the overlap test (``OverlapParams``), which drops one colour's detection for another's.
+    the other, the overlap test (``OverlapParams``), which drops one colour's detection for another's, and the
+    tinted-paint stage (``TintedPaintParams``: blobs between the ranges classified by their ring difference, and
+    yellow read on green paint relabelled), whose gaps are the other colours' ranges and whose difference ranges
+    step 3b sets from the ground truth alone.
 
     The thresholds set the colour masks, which must work at every range; those stages only take blobs of 40 px
     (the split) or 6 px semi-major (the search) and more.  Scored with them, the calibration credits them with the
@@ -409,6 +473,7 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
                                           merged_min_darkness_separation_dn=math.inf),
         frame_surround=dataclasses.replace(params.frame_surround, enabled=False),
         overlap=dataclasses.replace(params.overlap, enabled=False),
+        tinted=dataclasses.replace(params.tinted, enabled=False),
         blob=dataclasses.replace(params.blob, small_contrast_noise_k=params.blob.contrast_noise_k,
                                  channel_order_pair=())))
 
@@ -514,11 +579,14 @@ def run(params: CalibrationParams) -> dict:
     paper = calibrate_paper(sources["synth"][0], params)
     paper_ranges = {c: PaperColorRange(**v) for c, v in paper.items()}
     blob, curves = calibrate_blob(sources, images, params, paper=paper_ranges)
+    difference, n_difference = difference_hue_ranges(images, params)
     widened, widening = widen_hue_edges(images, {c: ColorRange(**{k: b[k] for k in THRESHOLD_KEYS})
                                                  for c, b in blob.items()}, params, paper=paper_ranges)
     for c in COLORS:
         blob[c]["pixel_hue"] = [blob[c]["hue_lo"], blob[c]["hue_hi"]]
         blob[c]["hue_lo"], blob[c]["hue_hi"] = widened[c].hue_lo, widened[c].hue_hi
+        blob[c]["difference_hue"] = list(difference[c])
+        blob[c]["difference_markers"] = n_difference[c]
     return {
         "source": "python -m vision.calibrate (tests/photo_synth.py and the project's renderer, "
                   "scenarios/conditions/*.toml, approach and flare)",
@@ -541,6 +609,9 @@ def differences(new: dict, committed: dict) -> list[str]:
             a, b = new["blob"][c][k], committed.get("blob", {}).get(c, {}).get(k)
             if a != b:
                 out.append(f"blob {c} {k}: {b} -> {a}")
+        a, b = new["blob"][c]["difference_hue"], committed.get("blob", {}).get(c, {}).get("difference_hue")
+        if a != b:
+            out.append(f"blob {c} difference_hue: {b} -> {a}")
         if new["paper"][c] != committed.get("paper", {}).get(c):
             out.append(f"paper {c}: {committed.get('paper', {}).get(c)} -> {new['paper'][c]}")
     return out

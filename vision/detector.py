@@ -88,6 +88,10 @@ class ColorThresholds:
     blob: dict[str, ColorRange]
     paper: dict[str, PaperColorRange]
     source: str = ""
+    # per colour, the hue range (0-255, as ``blob``'s; chroma and value floors 0) of its paint's difference from
+    # its ring, d = L(marker) - L(ring) in linear radiance (:func:`ring_difference`; ``python -m vision.calibrate``
+    # step 3b): what :class:`TintedPaintParams` classifies by.  Empty: that stage cannot run.
+    difference: dict[str, ColorRange] = field(default_factory=dict)
 
     @classmethod
     def load(cls, path: str | Path = DEFAULT_THRESHOLDS_PATH) -> "ColorThresholds":
@@ -101,9 +105,12 @@ class ColorThresholds:
             paper = {c: PaperColorRange(**{k: float(data["paper"][c][k]) for k in
                                            ("hue_lo_deg", "hue_hi_deg", "sat_lo", "sat_hi", "val_lo", "val_hi")})
                      for c in COLORS}
+            difference = {c: ColorRange(hue_lo=int(data["blob"][c]["difference_hue"][0]),
+                                        hue_hi=int(data["blob"][c]["difference_hue"][1]), sat_min=0, val_min=0)
+                          for c in COLORS}
         except KeyError as exc:
             raise ValueError(f"{path}: missing key {exc}; regenerate it with `python -m vision.calibrate`") from None
-        return cls(blob=blob, paper=paper, source=str(data.get("source", "")))
+        return cls(blob=blob, paper=paper, source=str(data.get("source", "")), difference=difference)
 
 
 @dataclass(frozen=True)
@@ -715,6 +722,49 @@ class CentreBiasParams:
 
 
 @dataclass(frozen=True)
+class TintedPaintParams:
+    """Paint under coloured light, classified by its difference from its ring (Detector item 20).
+
+    A lens-flare ghost or a tinted light gradient adds light of its own hue over a marker and its ground alike, and
+    moves the marker's apparent hue toward the light's: blue paint under a pink ghost reads purple (hue 187-238,
+    between blue's range and red's), green paint under a red one yellow or orange, yellow paint in a warm gradient
+    orange (generator paper sets 0-9: of the 34 lens-flare misses at least 40 % visible, 12 lay between two
+    colours' ranges, 2 green markers read yellow).  The light cancels in the difference from the ring,
+
+        d = L(blob) - L(ring) = (rho_paint - rho_ground) E      (L linear radiance, :func:`ring_difference`)
+
+    whose hue (:func:`_difference_hues`) is the paint's against a neutral ground; its range per colour is
+    calibrated from ground-truth markers (``ColorThresholds.difference``).  Two uses, both on the full frame only:
+
+    - **between the ranges**, for the colours not found in the frame yet: the pixels whose hue lies in no
+      colour's range and whose chroma reaches the lowest of the colours' calibrated floors form blobs; a blob
+      whose d lies in exactly one colour's difference range, one of those colours, whose range borders the gap
+      most of the blob's pixels lie in, passes as that colour (a "tinted" detection) where it has the
+      shape of a marker (BlobParams' fill and axis-ratio limits, a semi-major of ``min_semi_major_px`` up to
+      ``max_size_ratio`` times the largest detection in the frame, uncut by the frame), an elliptical outline
+      (``outline``: a tinted region's edge is ragged), a d of chroma ``min_relative_chroma`` of the ring's
+      brightest channel, and absorbs (median min(R, G, B) ``min_absorbed_dn`` below the ring's: light over the
+      ground only lifts it);
+    - **relabelled**: a detection of the first colour of a pair in ``relabel_pairs`` whose d lies in the second's
+      difference range and not in its own is given the second colour (count ``relabelled_difference``).  Yellow
+      paint reflects red as well as green, so its d stays in yellow's range on any ground; green paint under red
+      light reads yellow.  Over the paper sets 0-9 the other pairs' relabels were more often wrong than right
+      (green and red markers on tinted grounds, where d leaves the ground's hue out of neutral).
+    """
+
+    enabled: bool = True
+    min_area_px: int = 60           # px, range 1-100000: smaller blobs between the ranges are not looked at
+    min_semi_major_px: float = 6.0  # px, range 0-100: as FrameSurroundParams.min_semi_major_px
+    max_size_ratio: float = 2.0     # range 1-10: the semi-major at most this many times the frame's largest
+                                    # detection (as VeiledPaintParams.max_size_ratio); none found: nothing passes
+    outline: OutlineShapeParams = field(default_factory=OutlineShapeParams)   # the elliptical-outline test
+    min_relative_chroma: float = 0.1    # range 0-1: max(d) - min(d) over the ring's brightest channel (linear)
+    min_absorbed_dn: float = 4.0    # 8-bit levels, range 0-255: as VeiledPaintParams.min_absorbed_dn
+    score: float = 0.3              # MarkerDetection.score of a tinted detection (range 0-1; as frame_surround's)
+    relabel_pairs: tuple[tuple[str, str], ...] = (("yellow", "green"),)   # (read as, paint), colours of COLORS
+
+
+@dataclass(frozen=True)
 class DetectorParams:
     blob: BlobParams = field(default_factory=BlobParams)
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
@@ -724,6 +774,7 @@ class DetectorParams:
     split: SplitParams = field(default_factory=SplitParams)
     fringe: FringeParams = field(default_factory=FringeParams)
     overlap: OverlapParams = field(default_factory=OverlapParams)
+    tinted: TintedPaintParams = field(default_factory=TintedPaintParams)
     features: "FeatureParams" = field(default_factory=lambda: FeatureParams())
     ellipse: EllipseCheckParams = field(default_factory=EllipseCheckParams)
     paper: PaperParams = field(default_factory=PaperParams)
@@ -1241,6 +1292,36 @@ def _difference_hues(d: np.ndarray) -> np.ndarray:
     return np.rint(hue_deg * (U8_LEVELS / 360.0)).astype(np.int32) % U8_LEVELS
 
 
+def ring_difference(img: np.ndarray, *, blob: np.ndarray, x: int, y: int, ring_px: int,
+                    exclude: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """(d, L_ring): the difference d = L(blob) - L(ring) of the medians, per channel, of ``img``'s linear radiance
+    (SURROUND_LEVELS, float) over ``blob`` (0/1, its bounding-box crop at (x, y)) and over its ring of ``ring_px``
+    (:func:`_blob_ring`), and the ring's median L_ring; None where the ring is empty.  Pixels set in ``exclude``
+    (uint8, the shape of ``img``'s plane), where given, are left out of the ring.
+
+    Light added over the blob and its ring alike (a flare ghost, a tinted veil) cancels in d, which keeps the
+    paint's difference from its ground (:class:`TintedPaintParams`)."""
+    h, w = img.shape[:2]
+    (x0, y0, x1, y1), inner, _, ring = _blob_ring(blob, x=x, y=y, ring_px=ring_px, w=w, h=h)
+    if exclude is not None:
+        ring = cv2.bitwise_and(ring, cv2.compare(exclude[y0:y1, x0:x1], 0, cv2.CMP_EQ))
+    if not cv2.countNonZero(ring):
+        return None
+    return _ring_medians(img[y0:y1, x0:x1], inner=inner, ring=ring)
+
+
+def _ring_medians(box: np.ndarray, *, inner: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d, L_ring) of :func:`ring_difference` for a crop ``box`` of the image and its blob and ring masks."""
+    lin = cv2.LUT(box, _decode_lut16())
+    ring_lin = np.median(lin[ring > 0], axis=0)
+    return np.median(lin[inner > 0], axis=0) - ring_lin, ring_lin
+
+
+def difference_hue(d: np.ndarray) -> int:
+    """The hue (0-255, as the calibrated ranges) of one difference d (3,): :func:`_difference_hues`."""
+    return int(_difference_hues(np.asarray(d, np.float64).reshape(1, 3))[0])
+
+
 def _paint_pixels(*, d: np.ndarray, d_max: np.ndarray, d_min: np.ndarray, chroma: np.ndarray, threshold: float,
                   sign_frac: float | None, exclude: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1294,6 +1375,32 @@ def _hue_lut(rng_: ColorRange) -> np.ndarray:
     lut = np.where(inside, 255, 0).astype(np.uint8)
     lut.flags.writeable = False
     return lut
+
+
+@cache
+def _hue_gaps(ranges: tuple[tuple[str, ColorRange], ...]) -> tuple[np.ndarray, np.ndarray, tuple[tuple[str, str], ...]]:
+    """The hues between the colours' ranges (``ranges``: (colour, range) pairs): a (256,) uint8 table, 255 for a
+    hue in no range; a (256,) int16 table of each such hue's gap (-1 inside a range); and each gap's two
+    neighbouring colours (the one below, the one above), gaps numbered upward from the lowest range's upper end.
+    Read-only, one set per set of ranges."""
+    inside = np.zeros(U8_LEVELS, bool)
+    for _, r in ranges:
+        inside |= _hue_lut(r) > 0
+    order = sorted(ranges, key=lambda cr: cr[1].hue_lo)
+    index = np.full(U8_LEVELS, -1, np.int16)
+    neighbours = []
+    for k, (below, r) in enumerate(order):
+        above = order[(k + 1) % len(order)][0]
+        hue = (r.hue_hi + 1) % U8_LEVELS
+        while not inside[hue] and index[hue] < 0:
+            index[hue] = len(neighbours)
+            hue = (hue + 1) % U8_LEVELS
+        if index[(r.hue_hi + 1) % U8_LEVELS] == len(neighbours):
+            neighbours.append((below, above))
+    gap = np.where(inside, 0, 255).astype(np.uint8)
+    for t in (gap, index):
+        t.flags.writeable = False
+    return gap, index, tuple(neighbours)
 
 
 def _channel_mask(*, h: np.ndarray, c: np.ndarray, v: np.ndarray, rng_: ColorRange,
@@ -1538,6 +1645,15 @@ class MarkerDetector:
         pair = self.params.blob.channel_order_pair
         if pair and (len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair)):
             raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)}, or ()")
+        tp = self.params.tinted
+        if tp.enabled:
+            if set(self.thresholds.difference) != set(COLORS):
+                raise ValueError("TintedPaintParams is enabled but the colour thresholds have no difference hue "
+                                 "ranges; rerun `python -m vision.calibrate`, or pass TintedPaintParams(enabled=False)")
+            for pair in tp.relabel_pairs:
+                if len(pair) != 2 or any(c not in COLORS for c in pair) or pair[0] == pair[1]:
+                    raise ValueError(f"TintedPaintParams.relabel_pairs {pair!r}: give (read as, paint), two different "
+                                     f"colours of {', '.join(COLORS)}")
 
     def detect(self, image: np.ndarray, *, hint: DetectionHint | None = None, t_s: float = float("nan")
                ) -> list[MarkerDetection]:
@@ -1925,6 +2041,12 @@ class MarkerDetector:
                                          offset=(-origin[0], -origin[1]))
                 mask = cv2.subtract(mask, accepted)      # the calibrated blobs of rejected grown blobs remain
             self._test_contours(mask, origin=origin, test=test_or_split, color=color, reject=count)
+        tp = self.params.tinted
+        if tp.enabled and not region.predicted and found:
+            wanted = tuple(c for c in region.colors if not any(d.color == c for d in found))
+            if wanted:
+                found.extend(self._tinted_paint(img, colors=wanted, hue=hue, sat=sat, found=found, blobs=blobs,
+                                                origin=(x0, y0), full_size=(full_w, full_h), t_s=t_s, count=count))
         if bp.channel_order_pair:
             found = _relabelled_by_channel_order(found, img=img, blobs=blobs, params=bp, count=count)
             found = _relabelled_by_clipping(found, img=img, blobs=blobs, params=bp, count=count)
@@ -1945,6 +2067,10 @@ class MarkerDetector:
             for _ in pieces:
                 count("piece")
             found = [d for d in found if id(d) not in pieces]
+        if tp.enabled and not region.predicted:
+            # after the pieces: a piece of a yellow marker whose ground tints its difference toward green goes with it
+            found = _relabelled_by_difference(found, img=img, blobs=blobs, difference=self.thresholds.difference,
+                                              pairs=tp.relabel_pairs, ring_px=bp.ring_px, count=count)
         missing = tuple(c for c in region.colors if not any(d.color == c for d in found))
         if self.params.frame_surround.enabled and not region.predicted and missing:
             rescued = self._frame_surround_rescue(img, colors=missing, found=found, camera=camera,
@@ -1965,6 +2091,71 @@ class MarkerDetector:
                 else:
                     found.append(det)
         return found
+
+    def _tinted_paint(self, img: np.ndarray, *, colors: tuple[str, ...], hue: np.ndarray, sat: np.ndarray,
+                      found: list[MarkerDetection], blobs: dict[int, tuple[int, int, np.ndarray]],
+                      origin: tuple[int, int], full_size: tuple[int, int], t_s: float, count) -> list[MarkerDetection]:
+        """The blobs between the colours' hue ranges that pass as paint of one of ``colors`` under coloured light,
+        as "tinted" detections (:class:`TintedPaintParams`; ``img``, ``hue`` and ``sat`` the region at ``origin``
+        of a frame of ``full_size``, ``found`` its detections so far, non-empty); each one's blob is entered in
+        ``blobs``."""
+        tp, bp = self.params.tinted, self.params.blob
+        ranges = self.thresholds.blob
+        gap_lut, gap_index, neighbours = _hue_gaps(tuple(sorted(ranges.items())))
+        mask = cv2.bitwise_and(cv2.LUT(hue, gap_lut), _at_least(sat, min(r.sat_min for r in ranges.values())))
+        box = _crop_around(mask, pad_px=CROP_PAD_PX)
+        if box is None:
+            return []
+        ys, xs, crop_origin = box
+        mask = mask[ys, xs]
+        h, w = img.shape[:2]
+        (x0, y0), (FW, FH) = origin, full_size
+        m = bp.border_margin_px
+        max_area = bp.max_area_frac * FW * FH
+        max_a = tp.max_size_ratio * max(d.radius_px for d in found)
+        out: list[MarkerDetection] = []
+        for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=crop_origin)[0]:
+            if len(cnt) < 3:
+                continue
+            bx, by, bw, bh = cv2.boundingRect(cnt)
+            if bw * bh < tp.min_area_px or bw * bh > max_area:
+                continue
+            if bx + x0 < m or by + y0 < m or bx + x0 + bw > FW - m or by + y0 + bh > FH - m:
+                continue                                    # cut by the frame
+            blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=crop_origin)
+            area = cv2.countNonZero(blob)
+            if area < tp.min_area_px:
+                continue
+            ell = _moment_ellipse(cv2.moments(blob))
+            cx, cy, a, b, _ = ell
+            if (not (bp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi) or b / a < bp.min_axis_ratio
+                    or not tp.min_semi_major_px <= a <= max_a):
+                count("tinted_shape")
+                continue
+            (RX0, RY0, RX1, RY1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=bp.ring_px, w=w, h=h)
+            if not cv2.countNonZero(ring):
+                continue
+            box_img = img[RY0:RY1, RX0:RX1]
+            d, ring_lin = _ring_medians(box_img, inner=inner, ring=ring)
+            hd = difference_hue(d)
+            owners = [c for c in COLORS if _hue_lut(self.thresholds.difference[c])[hd]]
+            gap = int(np.argmax(np.bincount(gap_index[hue[by:by + bh, bx:bx + bw][blob > 0]] + 1)[1:]))
+            if len(owners) != 1 or owners[0] not in neighbours[gap] or owners[0] not in colors:
+                count("tinted_difference")
+                continue
+            color = owners[0]
+            if not elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=tp.outline):
+                count("tinted_outline")
+                continue
+            mc = min_channel(box_img)
+            if (float(d.max() - d.min()) < tp.min_relative_chroma * max(float(ring_lin.max()), 1.0)
+                    or median_dn(mc, mask=ring) - median_dn(mc, mask=inner) < tp.min_absorbed_dn):
+                count("tinted_contrast")
+                continue
+            out.append(MarkerDetection(color=color, u_px=cx + bx + 0.5 + x0, v_px=cy + by + 0.5 + y0,
+                                       radius_px=float(a), score=tp.score, t_s=t_s, source="tinted"))
+            blobs[id(out[-1])] = (bx, by, blob)
+        return out
 
     def _surround_rescue(self, img: np.ndarray, *, pred: "PredictedMarker", half_px: float, origin: tuple[int, int],
                          camera, R_cam_to_runway: np.ndarray, t_s: float) -> MarkerDetection | None:
@@ -2344,6 +2535,29 @@ def _relabelled(d: MarkerDetection, *, color: str, blobs: dict[int, tuple[int, i
     blobs[id(relabelled)] = blobs.pop(id(d))
     count(why)
     return relabelled
+
+
+def _relabelled_by_difference(found: list[MarkerDetection], *, img: np.ndarray,
+                              blobs: dict[int, tuple[int, int, np.ndarray]], difference: dict[str, ColorRange],
+                              pairs: tuple[tuple[str, str], ...], ring_px: int, count) -> list[MarkerDetection]:
+    """``found`` with each detection of a colour a of a pair (a, b) in ``pairs`` given colour b where the hue of
+    its blob's difference from its ring of ``ring_px`` (:func:`ring_difference`) lies in b's ``difference`` range
+    and not in a's (:class:`TintedPaintParams`); ``blobs`` as in :func:`_relabelled_by_channel_order`, each
+    relabel counted as "relabelled_difference"."""
+    out = []
+    for d in found:
+        paints = [b for a, b in pairs if a == d.color]
+        if paints:
+            x, y, blob = blobs[id(d)]
+            rd = ring_difference(img, blob=blob, x=x, y=y, ring_px=ring_px)
+            hd = None if rd is None else difference_hue(rd[0])
+            if hd is not None and not _hue_lut(difference[d.color])[hd]:
+                for b in paints:
+                    if _hue_lut(difference[b])[hd]:
+                        d = _relabelled(d, color=b, blobs=blobs, count=count, why="relabelled_difference")
+                        break
+        out.append(d)
+    return out
 
 
 def _relabelled_by_channel_order(found: list[MarkerDetection], *, img: np.ndarray,

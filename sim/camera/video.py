@@ -62,7 +62,7 @@ def draw_time(image_bgr: np.ndarray, frame: CameraFrame) -> None:
                 cv2.LINE_AA)
 
 
-DASH_DEG = 30       # circles of detections found relative to the surround (RESCUE_SOURCES): dashes and gaps, degrees
+DASH_DEG = 30       # circles of the rescue searches' detections (RESCUE_SOURCES): dashes and gaps, degrees
 
 # BGR drawing colours of the marker paints.
 DRAW_COLORS_BGR = {"yellow": (0, 220, 255), "blue": (255, 80, 0), "green": (0, 200, 0), "red": (0, 0, 255)}
