@@ -556,8 +556,10 @@ def test_marker_merged_with_a_soft_ghost_of_its_hue_is_split_out():
 
     from vision.detector import DetectorParams, MarkerDetector
     with_split = MarkerDetector()
-    without = MarkerDetector(params=dataclasses.replace(
-        DetectorParams(), split=dataclasses.replace(DetectorParams().split, enabled=False)))
+    p = DetectorParams()     # without the split, and without the whole-frame search that finds the marker too
+    without = MarkerDetector(params=dataclasses.replace(p, split=dataclasses.replace(p.split, enabled=False),
+                                                        frame_surround=dataclasses.replace(
+                                                            p.frame_surround, whole_frame_if_none_found=False)))
     for seed in range(3):
         for centre in ((345.0, 262.0), (355.0, 280.0)):
             img = _marker_on_ghost(marker=True, seed=seed, marker_centre=centre)
@@ -825,9 +827,12 @@ def test_washed_out_paint_below_the_contrast_floor_passes_where_light_does_not()
 
     from vision.detector import DetectorParams, LowContrastParams, MarkerDetector
     with_band = MarkerDetector()
-    without = MarkerDetector(params=dataclasses.replace(DetectorParams(), blob=dataclasses.replace(
-        DetectorParams().blob, low_contrast=LowContrastParams(min_sat_contrast=math.inf,
-                                                          elliptical_min_sat_contrast=math.inf))))
+    # without the band, and without the whole-frame search of a photograph with nothing found, which finds the
+    # disc too (FrameSurroundParams.whole_frame_if_none_found)
+    p = DetectorParams()
+    without = MarkerDetector(params=dataclasses.replace(p, blob=dataclasses.replace(
+        p.blob, low_contrast=LowContrastParams(min_sat_contrast=math.inf, elliptical_min_sat_contrast=math.inf)),
+        frame_surround=dataclasses.replace(p.frame_surround, whole_frame_if_none_found=False)))
     for seed in range(3):
         paint = _washed_out_disc(seed=seed, paint=True)
         dets = with_band.detect(paint)
@@ -1597,3 +1602,33 @@ def test_hue_gaps_are_the_hues_between_neighbouring_ranges_wrapping_through_zero
     assert set(np.flatnonzero(index == 0)) == set(range(61, 100))
     assert set(np.flatnonzero(index == 1)) == set(range(201, 256)) | set(range(0, 20))
     assert set(np.flatnonzero(gap == 255)) == set(np.flatnonzero(index >= 0))
+
+
+def _veiled_green_disc_alone(*, paint: bool) -> np.ndarray:
+    """:func:`_veiled_green_frame`'s veiled green paint (or nothing) without the red marker: a frame with no colour
+    blob that passes, the glare photographs' case."""
+    yy, xx = np.mgrid[0:240, 0:320].astype(np.float64)
+    albedo = np.full((240, 320, 3), 0.22)
+    if paint:
+        albedo[(xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 18.0 ** 2] = (0.05, 0.30, 0.07)
+    veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
+    return _srgb8_with_noise(albedo + veil[..., None])
+
+
+def test_a_photograph_with_nothing_found_is_searched_whole_for_elliptical_paint():
+    """Veiled green paint alone in the frame: the colour masks find nothing, so there is no marker to search
+    around; FrameSurroundParams.whole_frame_if_none_found searches the whole photograph (blobs with an
+    elliptical outline only) and finds it, measured 1.3 px from the disc's centre.  Without it, nothing; with
+    nothing painted, nothing either way."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    p = DetectorParams()
+    default = MarkerDetector()
+    off = MarkerDetector(params=dataclasses.replace(p, frame_surround=dataclasses.replace(
+        p.frame_surround, whole_frame_if_none_found=False)))
+    (d,) = default.detect(_veiled_green_disc_alone(paint=True))
+    assert d.color == "green" and d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 2.0
+    assert off.detect(_veiled_green_disc_alone(paint=True)) == []
+    empty = _veiled_green_disc_alone(paint=False)
+    assert default.detect(empty) == off.detect(empty) == []

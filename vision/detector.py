@@ -656,12 +656,19 @@ class FrameSurroundParams:
     marker-free generator images gained 3 false detections (horizons, terrain edges), and the search took 5-7 ms
     a frame.  Limits read off the generator's paper
     and approach sets, seeds 0-2, with seeds 3-4 and marker-free images held out (vision/README.md, item 14).
+    Where nothing was found in a frame without a camera model (a photograph: ``whole_frame_if_none_found``), the
+    whole frame is searched for blobs with an elliptical outline (``elliptical_outline``'s limits, 300 px or
+    more) only: under a glare veil often no colour blob passes in the whole frame (thirtieth session, generator
+    sets 0-29: 40 paper markers found, 38 of them under glare, 2 approach markers, no false detection added; the
+    160 marker-free images unchanged; vision/README.md item 21).
     """
 
     enabled: bool = True
     reach_radii: float = 8.0        # the search box: the markers found (at least one) and this many of their
                                     # largest semi-major axis around them, where the layout puts the others (inf: the
                                     # whole frame, markers found or not)
+    whole_frame_if_none_found: bool = True  # with no marker found and no camera model, the whole frame, for blobs
+                                    # with an elliptical outline only (False: nothing searched, as before)
     downsample: int = 8             # the surround's median is taken on the frame shrunk this many times (range 2-16)
     median_px: int = 15             # ... over this many of its pixels square (odd, range 3-31)
     chroma_noise_k: float = 5.0     # chroma of d at least this many times its robust noise over the frame (on
@@ -2228,7 +2235,9 @@ class MarkerDetector:
             return []                           # the frame is smaller than the surround's square
         # the search box: around the markers found, where the layout puts the others
         bx0, by0, bx1, by1 = 0, 0, FW, FH
-        if math.isfinite(fp.reach_radii):
+        # nothing found in a photograph: the whole frame, for elliptical outlines only
+        none_found = not found and fp.whole_frame_if_none_found and camera is None
+        if math.isfinite(fp.reach_radii) and not none_found:
             if not found:
                 return []
             reach = fp.reach_radii * max(o.radius_px for o in found)
@@ -2285,6 +2294,9 @@ class MarkerDetector:
                         shape=expected_ellipse_shape(camera=camera, R_cam_to_runway=R_cam_to_runway, u_px=u + bx0,
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
+                    continue
+                if none_found and not elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0),
+                                                         area_px=area, limits=fp.elliptical_outline):
                     continue
                 blob_mass = mass(blob, bx, by, area, ell)
                 if blob_mass is not None and blob_mass > best_mass:
