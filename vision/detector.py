@@ -2235,8 +2235,9 @@ class MarkerDetector:
             return []                           # the frame is smaller than the surround's square
         # the search box: around the markers found, where the layout puts the others
         bx0, by0, bx1, by1 = 0, 0, FW, FH
-        # nothing found in a photograph: the whole frame, for elliptical outlines only
-        none_found = not found and fp.whole_frame_if_none_found and camera is None
+        # nothing found in a photograph: the whole frame, for elliptical outlines only (reach_radii inf: the whole
+        # frame for every blob, as before)
+        none_found = not found and fp.whole_frame_if_none_found and camera is None and math.isfinite(fp.reach_radii)
         if math.isfinite(fp.reach_radii) and not none_found:
             if not found:
                 return []
