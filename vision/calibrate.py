@@ -114,7 +114,7 @@ import numpy as np
 
 from vision.detector import (COLORS, DEFAULT_THRESHOLDS_PATH, BlobParams, ColorRange, ColorThresholds,
                              DetectorParams, MarkerDetector, PaperColorRange, TintedPaintParams, color_features,
-                             difference_hue, normalized_rgb, ring_difference)
+                             difference_has_hue, difference_hue, normalized_rgb, ring_difference)
 
 
 @dataclass(frozen=True)
@@ -190,15 +190,20 @@ def _sample_truths(both: np.ndarray, truths, *, marker: dict, bg: list, rng: np.
         x0, y0, x1, y1 = m.bbox
         near[y0:y1, x0:x1] |= m.mask.astype(np.uint8)
         if not occluded:
-            mk = m.mask.astype(np.uint8)
-            if min(mk.shape) >= 7:
-                mk = cv2.erode(mk, np.ones((3, 3), np.uint8))
+            mk = _sampled_mask(m.mask)
             marker[m.color].append(both[y0:y1, x0:x1][mk > 0])
     near = cv2.dilate(near, np.ones((9, 9), np.uint8))
     pix = both[near == 0]
     if len(pix) > params.bg_samples_per_image:
         pix = pix[rng.choice(len(pix), params.bg_samples_per_image, replace=False)]
     bg.append(pix)
+
+
+def _sampled_mask(mask: np.ndarray) -> np.ndarray:
+    """A ground-truth marker mask (bool, its bbox crop) as uint8 0/1, eroded by one pixel where it is 7 px or more
+    across: the pixels a marker's colour is sampled from (its antialiased rim left out)."""
+    mk = mask.astype(np.uint8)
+    return cv2.erode(mk, np.ones((3, 3), np.uint8)) if min(mk.shape) >= 7 else mk
 
 
 def _split(a: np.ndarray) -> dict:
@@ -317,13 +322,11 @@ def difference_hues(pairs: list, *, ring_px: int, min_px: int, min_relative_chro
             x0, y0, x1, y1 = t.bbox
             if not t.scored or t.visible_fraction < 1.0 or x0 < 0 or y0 < 0 or x1 > W or y1 > H:
                 continue
-            mk = t.mask.astype(np.uint8)
-            if min(mk.shape) >= 7:
-                mk = cv2.erode(mk, np.ones((3, 3), np.uint8))
+            mk = _sampled_mask(t.mask)
             if cv2.countNonZero(mk) < min_px:
                 continue
             rd = ring_difference(img, blob=mk, x=x0, y=y0, ring_px=ring_px, exclude=markers)
-            if rd is not None and rd[0].max() - rd[0].min() >= min_relative_chroma * max(float(rd[1].max()), 1.0):
+            if rd is not None and difference_has_hue(*rd, min_relative_chroma=min_relative_chroma):
                 out[t.color].append(difference_hue(rd[0]))
     return {c: np.asarray(v, float) for c, v in out.items()}
 

@@ -1314,14 +1314,21 @@ def ring_difference(img: np.ndarray, *, blob: np.ndarray, x: int, y: int, ring_p
         ring = cv2.bitwise_and(ring, cv2.compare(exclude[y0:y1, x0:x1], 0, cv2.CMP_EQ))
     if not cv2.countNonZero(ring):
         return None
-    return _ring_medians(img[y0:y1, x0:x1], inner=inner, ring=ring)
+    return _ring_medians(cv2.LUT(img[y0:y1, x0:x1], _decode_lut16()), inner=inner, ring=ring)
 
 
-def _ring_medians(box: np.ndarray, *, inner: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(d, L_ring) of :func:`ring_difference` for a crop ``box`` of the image and its blob and ring masks."""
-    lin = cv2.LUT(box, _decode_lut16())
+def _ring_medians(lin: np.ndarray, *, inner: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d, L_ring) of :func:`ring_difference` for a crop ``lin`` of the image's linear radiance
+    (:func:`_decode_lut16`) and its blob and ring masks."""
     ring_lin = np.median(lin[ring > 0], axis=0)
     return np.median(lin[inner > 0], axis=0) - ring_lin, ring_lin
+
+
+def difference_has_hue(d: np.ndarray, ring_lin: np.ndarray, *, min_relative_chroma: float) -> bool:
+    """Whether a difference d (:func:`ring_difference`) has a hue to read: a chroma max(d) - min(d) of at least
+    ``min_relative_chroma`` of the ring's brightest channel (TintedPaintParams.min_relative_chroma; a clipped or
+    washed-out marker's d is near zero)."""
+    return float(d.max() - d.min()) >= min_relative_chroma * max(float(ring_lin.max()), 1.0)
 
 
 def difference_hue(d: np.ndarray) -> int:
@@ -2143,7 +2150,7 @@ class MarkerDetector:
             if not cv2.countNonZero(ring):
                 continue
             box_img = img[RY0:RY1, RX0:RX1]
-            d, ring_lin = _ring_medians(box_img, inner=inner, ring=ring)
+            d, ring_lin = _ring_medians(cv2.LUT(box_img, _decode_lut16()), inner=inner, ring=ring)
             hd = difference_hue(d)
             owners = [c for c in COLORS if _hue_lut(self.thresholds.difference[c])[hd]]
             gap = int(np.argmax(np.bincount(gap_index[hue[by:by + bh, bx:bx + bw][blob > 0]] + 1)[1:]))
@@ -2155,7 +2162,7 @@ class MarkerDetector:
                 count("tinted_outline")
                 continue
             mc = min_channel(box_img)
-            if (float(d.max() - d.min()) < tp.min_relative_chroma * max(float(ring_lin.max()), 1.0)
+            if (not difference_has_hue(d, ring_lin, min_relative_chroma=tp.min_relative_chroma)
                     or median_dn(mc, mask=ring) - median_dn(mc, mask=inner) < tp.min_absorbed_dn):
                 count("tinted_contrast")
                 continue
@@ -2353,10 +2360,9 @@ class MarkerDetector:
                 if not ratio_passes(own_in, own_ring, ratio=vp.min_own_ratio,
                                     elliptical_ratio=vp.elliptical_min_own_ratio, blob=blob, area=area, ell=ell):
                     return None
-                lin_box = lin[Y0:Y1, X0:X1]
-                d_loc = (np.median(lin_box[inner > 0], axis=0) - np.median(lin_box[ring > 0], axis=0))[None, :]
+                d_loc, _ = _ring_medians(lin[Y0:Y1, X0:X1], inner=inner, ring=ring)
                 chroma_loc = float(d_loc.max() - d_loc.min())
-                if chroma_loc < vp.min_local_chroma_k * thr or not _hue_lut(rng_)[_difference_hues(d_loc)[0]]:
+                if chroma_loc < vp.min_local_chroma_k * thr or not _hue_lut(rng_)[difference_hue(d_loc)]:
                     return None
                 return chroma_loc * area
             return mass
