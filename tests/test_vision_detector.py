@@ -602,7 +602,8 @@ def test_marker_merged_with_a_paler_patch_of_its_hue_is_its_darker_part():
     from vision.detector import DetectorParams, MarkerDetector
     params = DetectorParams()
     without = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(
-        params.split, merged_min_darkness_separation_dn=math.inf)))
+        params.split, merged_min_darkness_separation_dn=math.inf,
+        box=dataclasses.replace(params.split.box, enabled=False))))     # item 22 splits the box's blob too
     for seed in range(3):
         img = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(170.0, 205.0, 180.0))
         # measured: (352.3, 250.0), semi-major 14.2 px, against the merged blob's (328, 242) and 39 px
@@ -619,25 +620,31 @@ def test_darker_part_at_40_to_50_levels_of_min_channel_separation_is_the_marker(
     """SplitParams.merged_min_darkness_separation_dn 40 (50 until the twenty-seventh session): the pale green
     marker touching a greenish box whose min-channel classes lie 44 levels apart (measured; chroma classes 16
     apart; the darker class 0.67 semi-majors off the blob's centre) is its darker part at 40, the merged blob at
-    50; with the box 34 levels off the disc, neither splits."""
+    50; with the box 34 levels off the disc, neither splits (item 22 off: it splits both, the blob's outline
+    being a box's and the disc's an ellipse)."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
     params = DetectorParams()
     assert (params.split.merged_min_darkness_separation_dn, params.split.merged_min_darkness_offset_major_frac) == (
         40.0, 0.5)
+    no_box = dataclasses.replace(params.split.box, enabled=False)
+    at_40 = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(params.split, box=no_box)))
     at_50 = MarkerDetector(params=dataclasses.replace(params, split=dataclasses.replace(
-        params.split, merged_min_darkness_separation_dn=50.0)))
+        params.split, merged_min_darkness_separation_dn=50.0, box=no_box)))
     for seed in range(3):
         img = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(140.0, 190.0, 152.0))
-        dets = MarkerDetector().detect(img)
+        dets = at_40.detect(img)
         # measured: (352.2, 250.0), semi-major 14.2 px, against the merged blob's (327.2, 241.5) and 39.2 px
         assert [(d.color, d.source) for d in dets] == [("green", "merged")], dets
         assert math.hypot(dets[0].u_px - 352.0, dets[0].v_px - 250.0) < 0.6
         merged = at_50.detect(img)
         assert [(d.color, d.source) for d in merged] == [("green", "blob")] and merged[0].radius_px > 35.0, merged
         closer = _paint_disc(seed=seed, paint_rgb=(95.0, 160.0, 110.0), patch_rgb=(130.0, 185.0, 145.0))
-        assert [d.source for d in MarkerDetector().detect(closer)] == ["blob"]
+        assert [d.source for d in at_40.detect(closer)] == ["blob"]
+        for found in (MarkerDetector().detect(img), MarkerDetector().detect(closer)):
+            assert [(d.color, d.source) for d in found] == [("green", "merged")], found
+            assert math.hypot(found[0].u_px - 352.0, found[0].v_px - 250.0) < 0.6
 
 
 def test_shadowed_marker_whose_lit_side_clips_is_not_split_by_its_min_channel():
@@ -787,8 +794,9 @@ def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
 
     def detector(**changes) -> MarkerDetector:
         return MarkerDetector(params=dataclasses.replace(DetectorParams(), split=dataclasses.replace(split, **changes)))
-    without = detector(merged_min_separation_dn=math.inf, merged_min_darkness_separation_dn=math.inf)
-    by_darkness = detector(merged_min_separation_dn=math.inf)
+    no_box = dataclasses.replace(split.box, enabled=False)       # item 22 would split it as well
+    without = detector(merged_min_separation_dn=math.inf, merged_min_darkness_separation_dn=math.inf, box=no_box)
+    by_darkness = detector(merged_min_separation_dn=math.inf, box=no_box)
     for seed in range(2):
         img = _red_marker_behind_a_reddish_box(seed=seed)
         # measured: the merged blob at u 334.2, semi-major 29.8 px; its core at (315.3, 240.0), 14.4 px (by the
@@ -802,6 +810,85 @@ def test_marker_merged_with_an_occluder_of_its_hue_is_replaced_by_its_core():
             assert dets[0].source == "merged"
             assert 308.0 < dets[0].u_px < 322.0 and abs(dets[0].v_px - 240.0) < 0.5, dets
             assert dets[0].radius_px == pytest.approx(14.4, abs=1.0)
+
+
+def _green_marker_beside_a_greenish_box(*, seed: int) -> np.ndarray:
+    """A gray floor (120 DN, noise 2 DN) with a pale green paint disc of 20 px at (300, 240) whose right edge a
+    greenish box (95, 140, 100 DN: saturation 0.32, about the generator's occluders' limit) hides, a square of
+    48 px turned 20 degrees whose near side lies 11.7 px from the disc's centre (86 % of the disc visible)."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([120.0, 120.0, 120.0], np.float32)
+    img = floor + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    img = _painted(img, floor=floor, paint=(75.0, 150.0, 85.0), cov=_disc_coverage((300.0, 240.0), 20.0)[..., None])
+    c, s = math.cos(math.radians(20.0)), math.sin(math.radians(20.0))
+    half, (bx, by) = 24.0, (300.0 + 14.0 + 24.0, 240.0)          # the box's half side and centre
+    box = _coverage(lambda x, y: (np.abs((x - bx) * c + (y - by) * s) < half)
+                    & (np.abs((y - by) * c - (x - bx) * s) < half))[..., None]
+    img = img * (1.0 - box) + (np.array([95.0, 140.0, 100.0], np.float32)
+                               + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)) * box
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_marker_merged_with_a_box_of_close_chroma_is_its_elliptical_part():
+    """Item 22 (SplitParams.box): the disc and the box form one blob centred on the box, whose chroma classes lie
+    29 levels apart and min-channel classes 20 (item 12's 40 levels split neither); its outline is a box's
+    (radius spread 0.14), so it is split at the closer classes, and its saturated part, an ellipse (0.08), is the
+    detection: the disc's visible part, its centroid 2 px from the disc's centre away from the hidden edge."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    p = DetectorParams()
+    without = MarkerDetector(params=dataclasses.replace(p, split=dataclasses.replace(
+        p.split, box=dataclasses.replace(p.split.box, enabled=False))))
+    for seed in range(3):
+        img = _green_marker_beside_a_greenish_box(seed=seed)
+        merged = without.detect(img)
+        # measured: (323.2, 239.8), semi-major 45.8 px
+        assert [(d.color, d.source) for d in merged] == [("green", "blob")], merged
+        assert merged[0].u_px > 318.0 and merged[0].radius_px > 40.0, merged
+        dets = MarkerDetector().detect(img)
+        # measured: (297.8, 239.4), 20.6 px
+        assert [(d.color, d.source) for d in dets] == [("green", "merged")], dets
+        assert 296.5 < dets[0].u_px < 299.5 and abs(dets[0].v_px - 240.0) < 1.0, dets
+        assert dets[0].radius_px == pytest.approx(20.6, abs=1.0)
+
+
+def _shaded_half_hidden_green_marker(*, seed: int) -> np.ndarray:
+    """A gray floor with the pale green disc of :func:`_green_marker_beside_a_greenish_box`, 26 px, whose right
+    half lies in a shadow (x 0.6 beyond x = 300, over 4 px) and whose upper half a neutral gray box hides."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([120.0, 120.0, 120.0], np.float32)
+    img = floor + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    img = _painted(img, floor=floor, paint=(75.0, 150.0, 85.0), cov=_disc_coverage((300.0, 240.0), 26.0)[..., None])
+    x = np.arange(640, dtype=np.float32) + 0.5
+    img = img * (1.0 - 0.4 * np.clip((x - 300.0) / 4.0, 0.0, 1.0))[None, :, None]
+    box = _coverage(lambda x, y: y < 240.0)[..., None]
+    img = img * (1.0 - box) + (np.array([90.0, 90.0, 92.0], np.float32)
+                               + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)) * box
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_a_shaded_half_hidden_marker_is_not_replaced_by_its_lit_quarter():
+    """The half disc's outline is no ellipse either (radius spread 0.12) and its lit and shaded quarters lie 27
+    chroma levels apart, but the lit quarter's outline is no ellipse (0.13-0.14): the half disc stays whole.
+    Without the part's outline test (spread limit 1) item 22 takes the lit quarter, 9 px left of the half disc's
+    centroid."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector, OutlineShapeParams
+    p = DetectorParams()
+    any_part = MarkerDetector(params=dataclasses.replace(p, split=dataclasses.replace(
+        p.split, box=dataclasses.replace(p.split.box, part_outline=OutlineShapeParams(max_radius_spread=1.0)))))
+    for seed in range(3):
+        img = _shaded_half_hidden_green_marker(seed=seed)
+        dets = MarkerDetector().detect(img)
+        # measured: (299.0, 251.0), semi-major 27.0 px: the half disc's centroid lies 4 r / 3 pi = 11 px below
+        assert [(d.color, d.source) for d in dets] == [("green", "blob")], dets
+        assert abs(dets[0].u_px - 300.0) < 1.5 and abs(dets[0].v_px - 251.0) < 1.0, dets
+        quarter = any_part.detect(img)
+        # measured: (290.6, 251.0), 16.0 px
+        assert [(d.color, d.source) for d in quarter] == [("green", "merged")], quarter
+        assert quarter[0].u_px < 293.0 and quarter[0].radius_px < 18.0, quarter
 
 
 def _washed_out_disc(*, seed: int, paint: bool) -> np.ndarray:

@@ -447,7 +447,8 @@ def calibrate_blob(sources: dict[str, tuple[dict, dict]], images: dict[str, list
 def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     """The detector the detection curves and the hue widening score: the default one with ``thresholds``, less the
     two stages that repair large blobs after the masks -- the splits of a passing blob merged with a patch of its
-    hue (``SplitParams.merged_min_separation_dn`` and ``merged_min_darkness_separation_dn``) and the search
+    hue (``SplitParams.merged_min_separation_dn`` and ``merged_min_darkness_separation_dn``, and for a blob whose
+    outline is no ellipse ``SplitParams.box``) and the search
     relative to the surround around the markers found (``FrameSurroundParams``) -- and the relabelling of green and
     blue blobs by their channel order and by their clipping (``BlobParams.channel_order_pair``, which turns both
     off), which hands one colour's detections to
@@ -473,7 +474,8 @@ def mask_detector(thresholds: ColorThresholds) -> MarkerDetector:
     params = DetectorParams()
     return MarkerDetector(thresholds=thresholds, params=dataclasses.replace(
         params, split=dataclasses.replace(params.split, merged_min_separation_dn=math.inf,
-                                          merged_min_darkness_separation_dn=math.inf),
+                                          merged_min_darkness_separation_dn=math.inf,
+                                          box=dataclasses.replace(params.split.box, enabled=False)),
         frame_surround=dataclasses.replace(params.frame_surround, enabled=False),
         overlap=dataclasses.replace(params.overlap, enabled=False),
         tinted=dataclasses.replace(params.tinted, enabled=False),

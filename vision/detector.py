@@ -420,6 +420,35 @@ class HysteresisParams:
 
 
 @dataclass(frozen=True)
+class BoxMergeParams:
+    """A marker merged with a box of its hue: a passing blob whose outline is no ellipse, split at closer classes
+    where its part is one (vision/README.md, Detector item 22).
+
+    An occluder tinted toward a marker's hue (the generator's boxes: any hue at saturation up to 0.3) passes the
+    colour's floor beside the marker's visible paint, and the two form one blob 1.5-3 times the marker's size,
+    centred between them: a false detection and a miss.  Their chroma classes lie 12-40 levels apart, where the
+    lit and shaded sides of one marker lie too (item 12's 40 levels spare those).  The outlines tell them apart:
+    a marker's own blob has the outline of an ellipse, or of a part of one cut by an occluder's edge, whose
+    saturated part is a piece of it; a box beside a disc has a box's corners, and its saturated part is the disc.
+    So a blob that passed and whose outline is no ellipse (radius spread at least ``min_blob_radius_spread``)
+    is split by its chroma (or its min channel) at these lower separations, and the part is taken only where its
+    own outline is an ellipse (``part_outline``); where item 12's own limits split it, its part needs no more."""
+
+    enabled: bool = True
+    min_blob_radius_spread: float = 0.09  # :func:`outline_radius_spread` of the blob, at least this (0-1; the
+                                    # largest an elliptical outline has, OutlineShapeParams.max_radius_spread) ...
+    min_separation_dn: float = 12.0   # chroma levels (0-255): ... its chroma classes' means this far apart ...
+    min_offset_major_frac: float = 0.2  # ... the upper class's centroid this many semi-majors off its centre ...
+    min_darkness_separation_dn: float = 15.0  # min-channel levels (0-255): ... or, failing that, its min
+                                    # channel's classes this far apart (item 12's offset and clip limits) ...
+    part_outline: OutlineShapeParams = field(default_factory=lambda: OutlineShapeParams(max_radius_spread=0.12))
+                                    # ... and the part kept has an elliptical outline by these limits (a marker
+                                    # 60-95 % visible: spread 0.01-0.12).  Paper sets 0-29 against 20 levels,
+                                    # 0.3 and 25: 2 markers more, 2 false detections fewer; a part's spread up
+                                    # to 0.15: the same markers, 6 centres more moved away (item 22)
+
+
+@dataclass(frozen=True)
 class SplitParams:
     """A blob of the calibrated mask that fails a shape or contrast test, split at a higher chroma: a marker
     merged with a softer patch of its own hue (a flare ghost it lies on, a tinted stain or occluder touching
@@ -468,6 +497,8 @@ class SplitParams:
                                     # 44-49 levels on the paper sets 5-29; at 35 an unoccluded blue marker (36.7
                                     # levels, 0.505) lost its centre, 0.8 -> 16 px, and a limit of 0.6 semi-majors
                                     # instead unsplit a red one at 0.5-0.6 (vision/README.md, Detector item 12)
+    box: BoxMergeParams = field(default_factory=BoxMergeParams)  # a marker merged with a box of its hue
+
 
 
 @dataclass(frozen=True)
@@ -1516,16 +1547,23 @@ def _otsu_classes(values: np.ndarray) -> tuple[int, float] | None:
     return lvl, int(hist[lvl + 1:] @ levels[lvl + 1:]) / n_high - int(hist[:lvl + 1] @ levels[:lvl + 1]) / n_low
 
 
-def _class_core(plane: np.ndarray, *, blob: np.ndarray, upper: bool, min_separation_dn: float) -> np.ndarray | None:
+def _class_split(plane: np.ndarray, *, blob: np.ndarray, upper: bool) -> tuple[np.ndarray, float] | None:
     """The pixels of ``blob`` (0/1) in the upper class (``upper``) or the lower one of Otsu's split of ``plane``
-    (uint8, the blob's box) over the blob, 0/1; None where one class is empty or the two classes' means lie less
+    (uint8, the blob's box) over the blob, 0/1, and the distance between the two classes' means (levels); None
+    where one class is empty."""
+    classes = _otsu_classes(plane[blob > 0])
+    if classes is None:
+        return None
+    return cv2.bitwise_and(cv2.compare(plane, classes[0], cv2.CMP_GT if upper else cv2.CMP_LE), blob), classes[1]
+
+
+def _class_core(plane: np.ndarray, *, blob: np.ndarray, upper: bool, min_separation_dn: float) -> np.ndarray | None:
+    """:func:`_class_split`'s class of ``blob``; None where one class is empty or the two classes' means lie less
     than ``min_separation_dn`` apart (inf: always None)."""
     if min_separation_dn == math.inf:
         return None
-    classes = _otsu_classes(plane[blob > 0])
-    if classes is None or classes[1] < min_separation_dn:
-        return None
-    return cv2.bitwise_and(cv2.compare(plane, classes[0], cv2.CMP_GT if upper else cv2.CMP_LE), blob)
+    split = _class_split(plane, blob=blob, upper=upper)
+    return None if split is None or split[1] < min_separation_dn else split[0]
 
 
 def _grown_mask(*, loose_mask: np.ndarray, seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -1940,8 +1978,8 @@ class MarkerDetector:
 
         def unmerge(color: str, reject) -> None:
             """Where the detection just found is a marker merged with a weaker patch of its hue that still passed
-            (an occluder or ghost of the marker's hue), replace it by its core (SplitParams.merged_*): the blob's
-            high-chroma class, or else its darker class."""
+            (an occluder or ghost of the marker's hue), replace it by its core (SplitParams.merged_*, and for a blob
+            whose outline is no ellipse SplitParams.box): the blob's high-chroma class, or else its darker class."""
             if not spp.enabled:
                 return
             d = found[-1]
@@ -1956,27 +1994,64 @@ class MarkerDetector:
                 return math.hypot(m["m10"] / m["m00"] + bx + 0.5 + x0 - d.u_px,
                                   m["m01"] / m["m00"] + by + 0.5 + y0 - d.v_px) / d.radius_px
 
-            core = _class_core(sat[rows, cols], blob=blob, upper=True, min_separation_dn=spp.merged_min_separation_dn)
-            if core is not None and off_centre(core) >= spp.merged_min_offset_major_frac:
+            # Item 22 (BoxMergeParams): a blob whose outline is no ellipse is split at closer classes too, where
+            # its part's own outline is one
+            box = spp.box
+            # None: not yet computed; a blob smaller than a part may be holds no part to take
+            boxy: bool | None = None if box.enabled and cv2.countNonZero(blob) >= box.part_outline.min_area_px else (
+                False)
+
+            def is_boxy() -> bool:
+                """Whether the blob's outline is no ellipse (computed once, where a split needs it)."""
+                nonlocal boxy
+                if boxy is None:
+                    boxy = outline_radius_spread(
+                        _outer_contour(blob), ellipse=_moment_ellipse(cv2.moments(blob)), origin=(0, 0),
+                        smooth_fraction=bp.elliptical.outline.smooth_fraction) >= box.min_blob_radius_spread
+                return boxy
+
+            def replaced(core: np.ndarray, *, by_item_12: bool) -> bool:
+                """Whether the best passing part of ``core`` replaced the detection: any part where item 12's
+                limits split the blob, else only one whose outline is an ellipse (item 22's)."""
                 part = best_part(core, box=(bx, by), color=color, source="merged", reject=reject)
+                if part is not None and not by_item_12:
+                    px, py, pblob = blobs[id(part)]
+                    pm = cv2.moments(pblob)
+                    if not elliptical_outline(_outer_contour(pblob), ellipse=_moment_ellipse(pm), origin=(0, 0),
+                                              area_px=pm["m00"], limits=box.part_outline):
+                        part = None
                 if part is not None:
                     found[-1] = part
-                return
+                return part is not None
+
+            chroma = _class_split(sat[rows, cols], blob=blob, upper=True)
+            if chroma is not None:
+                core, separation = chroma
+                offset = off_centre(core)
+                if separation >= spp.merged_min_separation_dn and offset >= spp.merged_min_offset_major_frac:
+                    replaced(core, by_item_12=True)
+                    return
+                if (separation >= box.min_separation_dn and offset >= box.min_offset_major_frac and is_boxy()
+                        and replaced(core, by_item_12=False)):
+                    return
             # Paint absorbs, so a marker is the darker part of its blob in the min channel, the rest light added over
             # the floor (a ghost, a veil) or a paler surface of its hue (an occluder); not where the rest clips: at
             # high exposure that is the marker's own lit side, and the darker part its shadowed side.  The part
             # must pass every test as a blob of its own (a shadow's cap of a disc does not).
-            core = _class_core(min_channel(img[rows, cols]), blob=blob, upper=False,
-                               min_separation_dn=spp.merged_min_darkness_separation_dn)
-            if core is None or off_centre(core) < spp.merged_min_darkness_offset_major_frac:
+            darker = _class_split(min_channel(img[rows, cols]), blob=blob, upper=False)
+            if darker is None:
+                return
+            core, separation = darker
+            by_item_12 = separation >= spp.merged_min_darkness_separation_dn
+            if not (by_item_12 or (separation >= box.min_darkness_separation_dn and is_boxy())):
+                return
+            if off_centre(core) < spp.merged_min_darkness_offset_major_frac:
                 return
             rest = cv2.subtract(blob, core)
             clipped_px = cv2.countNonZero(cv2.bitwise_and(_at_least(val[rows, cols], hp.clipped_val_dn), rest))
             if clipped_px > spp.merged_max_bright_clipped_frac * cv2.countNonZero(rest):
                 return
-            part = best_part(core, box=(bx, by), color=color, source="merged", reject=reject)
-            if part is not None:
-                found[-1] = part
+            replaced(core, by_item_12=by_item_12)
 
         def darker_part(color: str) -> bool:
             """Replace the detection just found, a blob of light added over the surface (``light``), by the best
