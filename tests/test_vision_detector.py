@@ -772,6 +772,47 @@ def test_small_blob_on_the_rim_of_another_colour_is_a_fringe():
         assert sorted(d.color for d in apart) == ["blue", "yellow"]
 
 
+def _marker_with_small_disc_below(*, seed: int, paint, small_paint, gap_px: float) -> np.ndarray:
+    """A gray floor (110 DN, noise 2 DN) with a paint disc of 24 px at (320, 240) and a small one of 4 px
+    ``gap_px`` below its rim, both 4x4 supersampled."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([110.0, 110.0, 110.0], np.float32)
+    img = floor + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32)
+    img = _painted(img, floor=floor, paint=paint, cov=_disc_coverage((320.0, 240.0), 24.0)[..., None])
+    img = _painted(img, floor=floor, paint=small_paint,
+                   cov=_disc_coverage((320.0, 240.0 + 24.0 + gap_px + 4.0), 4.0)[..., None])
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_small_blob_of_the_complementary_colour_is_a_fringe_up_to_12_px_out():
+    """Item 23 (FringeParams.complement_gap_px): a small blue blob 9 px below a yellow marker's rim, farther out
+    than the 4 px of any two colours, is a fringe, blue being yellow's complement; at the 4 px of any pair it is
+    reported. The same blob beside a red marker (blue is not one of red's complement pairs) stays."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    p = DetectorParams()
+    any_pair = MarkerDetector(params=dataclasses.replace(p, fringe=dataclasses.replace(p.fringe, complement_gap_px=4)))
+    blue = (60.0, 80.0, 170.0)
+    for seed in range(3):
+        img = _marker_with_small_disc_below(seed=seed, paint=(210.0, 185.0, 40.0), small_paint=blue, gap_px=9.0)
+        dets, rejected = MarkerDetector().detect_with_rejections(img)
+        # measured: yellow at (320.0, 240.0), 24.8 px; the blue blob at (320.0, 277.0), 5.0 px without item 23
+        assert [d.color for d in dets] == ["yellow"] and rejected.get("fringe") == 1, (dets, rejected)
+        assert sorted((d.color, round(d.v_px)) for d in any_pair.detect(img)) == [("blue", 277), ("yellow", 240)]
+        beside_red = _marker_with_small_disc_below(seed=seed, paint=(190.0, 45.0, 40.0), small_paint=blue, gap_px=9.0)
+        assert sorted(d.color for d in MarkerDetector().detect(beside_red)) == ["blue", "red"]
+
+
+def test_fringe_complement_pairs_must_name_two_colours():
+    import dataclasses
+
+    from vision.detector import DetectorParams, FringeParams, MarkerDetector
+    for pairs in ((("yellow", "yellow"),), (("yellow", "cyan"),), (("yellow",),)):
+        with pytest.raises(ValueError, match="complement_pairs"):
+            MarkerDetector(params=dataclasses.replace(DetectorParams(), fringe=FringeParams(complement_pairs=pairs)))
+
+
 def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
     """A gray floor with a red paint disc of 14 px at (320, 240) whose right part (x >= 322) a desaturated
     reddish box (150, 95, 100 DN, 38 x 38 px) hides; the box's chroma passes red's floor too."""

@@ -506,13 +506,24 @@ class FringeParams:
     """A small blob touching a much larger detected blob of another colour is a colour fringe of that blob, not
     a marker: JPEG's subsampled chroma and a lens's lateral chromatic aberration overshoot at a saturated edge
     into the complementary hue (blue specks on the rim of a yellow marker in dark frames), and the runway's
-    markers never touch one another.  Tested after all colours of a region, on the blobs' own pixels."""
+    markers never touch one another.  Tested after all colours of a region, on the blobs' own pixels.  A fringe of
+    the complementary colour (blue beside yellow, green beside red) is looked for farther out (``complement_gap_px``:
+    chroma subsampled at half resolution and a lens's blur carry it beyond the rim; vision/README.md, Detector item
+    23)."""
 
     enabled: bool = True
     max_semi_major_px: float = 6.0  # px, 0-: only detections this small can be fringes
     min_area_ratio: float = 4.0     # 1-: ... of a detection of another colour with at least this many times their
                                     # blob's pixels ...
-    gap_px: int = 4                 # px, 0-8: ... whose blob lies within this many pixels of theirs (8-connected)
+    gap_px: int = 4                 # px, 0-8: ... whose blob lies within this many pixels of theirs (8-connected),
+    complement_gap_px: int = 12     # px, 0-16: ... or this many where the fringe's colour is the complement of the
+                                    # detection's (complement_pairs): the overshoot goes into the complementary hue,
+                                    # and a chroma-subsampled or blurred fringe lies farther out (vision/README.md,
+                                    # Detector item 23: 8-16 px all the same markers, 20 lost five approach markers)
+    complement_pairs: tuple[tuple[str, str], ...] = (("yellow", "blue"), ("blue", "yellow"), ("red", "green"),
+                                                     ("green", "red"))
+                                    # (the larger detection's colour, the fringe's): yellow's complement is blue,
+                                    # red's cyan (read green; blue beside red, tried, lost two approach markers)
 
 
 @dataclass(frozen=True)
@@ -1697,6 +1708,10 @@ class MarkerDetector:
         pair = self.params.blob.channel_order_pair
         if pair and (len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair)):
             raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)}, or ()")
+        for pair in self.params.fringe.complement_pairs:
+            if len(pair) != 2 or any(c not in COLORS for c in pair) or pair[0] == pair[1]:
+                raise ValueError(f"FringeParams.complement_pairs {pair!r}: give (detection, fringe), two different "
+                                 f"colours of {', '.join(COLORS)}")
         tp = self.params.tinted
         if tp.enabled:
             if set(self.thresholds.difference) != set(COLORS):
@@ -2517,21 +2532,23 @@ def _fringes(found: list[MarkerDetection], *, blobs: dict[int, tuple[int, int, n
              params: FringeParams) -> set[int]:
     """ids of the detections in ``found`` that are colour fringes of another (:class:`FringeParams`); ``blobs``
     maps each detection's id to its blob (x, y, (h, w) pixels) in one coordinate frame."""
-    g = params.gap_px
-    kernel = _square_kernel(2 * g + 1)
     out: set[int] = set()
     for d in found:
         if d.radius_px > params.max_semi_major_px:
             continue
         x, y, blob = blobs[id(d)]
         n = int(np.count_nonzero(blob))
-        near = cv2.dilate(np.pad(blob, g), kernel) if g else blob     # its pixels and those within g, at (x-g, y-g)
+        near_by_gap: dict[int, np.ndarray] = {}     # its pixels and those within g, at (x - g, y - g), per gap g
         for o in found:
             if o.color == d.color:
                 continue
             ox, oy, oblob = blobs[id(o)]
             if np.count_nonzero(oblob) < params.min_area_ratio * n:
                 continue
+            g = params.complement_gap_px if (o.color, d.color) in params.complement_pairs else params.gap_px
+            if g not in near_by_gap:
+                near_by_gap[g] = cv2.dilate(np.pad(blob, g), _square_kernel(2 * g + 1)) if g else blob
+            near = near_by_gap[g]
             X0, Y0 = max(x - g, ox), max(y - g, oy)
             X1, Y1 = min(x - g + near.shape[1], ox + oblob.shape[1]), min(y - g + near.shape[0], oy + oblob.shape[0])
             if X1 > X0 and Y1 > Y0 and np.any(near[Y0 - y + g:Y1 - y + g, X0 - x + g:X1 - x + g]
