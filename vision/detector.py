@@ -500,7 +500,6 @@ class SplitParams:
     box: BoxMergeParams = field(default_factory=BoxMergeParams)  # a marker merged with a box of its hue
 
 
-
 @dataclass(frozen=True)
 class FringeParams:
     """A small blob touching a much larger detected blob of another colour is a colour fringe of that blob, not
@@ -2030,7 +2029,7 @@ class MarkerDetector:
                 limits split the blob, else only one whose outline is an ellipse (item 22's)."""
                 part = best_part(core, box=(bx, by), color=color, source="merged", reject=reject)
                 if part is not None and not by_item_12:
-                    px, py, pblob = blobs[id(part)]
+                    _, _, pblob = blobs[id(part)]
                     pm = cv2.moments(pblob)
                     if not elliptical_outline(_outer_contour(pblob), ellipse=_moment_ellipse(pm), origin=(0, 0),
                                               area_px=pm["m00"], limits=box.part_outline):
