@@ -313,14 +313,15 @@ def difference_hues(pairs: list, *, ring_px: int, min_px: int, min_relative_chro
     out: dict[str, list[int]] = {c: [] for c in COLORS}
     for img, truths in pairs:
         H, W = img.shape[:2]
+        # the markers whose bounding box lies in the frame
+        framed = [t for t in truths if t.bbox[0] >= 0 and t.bbox[1] >= 0 and t.bbox[2] <= W and t.bbox[3] <= H]
         markers = np.zeros((H, W), np.uint8)
-        for t in truths:
+        for t in framed:
             x0, y0, x1, y1 = t.bbox
-            if x0 >= 0 and y0 >= 0 and x1 <= W and y1 <= H:
-                markers[y0:y1, x0:x1] |= t.mask.astype(np.uint8)
-        for t in truths:
+            markers[y0:y1, x0:x1] |= t.mask.astype(np.uint8)
+        for t in framed:
             x0, y0, x1, y1 = t.bbox
-            if not t.scored or t.visible_fraction < 1.0 or x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+            if not t.scored or t.visible_fraction < 1.0:
                 continue
             mk = _sampled_mask(t.mask)
             if cv2.countNonZero(mk) < min_px:

@@ -1698,6 +1698,14 @@ class _Region:
         return radii[0] if len(radii) == 1 else None
 
 
+def _check_color_pairs(pairs: tuple[tuple[str, str], ...], *, name: str, meaning: str) -> None:
+    """Raise a ValueError naming ``name`` unless each of ``pairs`` is two different colours of COLORS, in the order
+    ``meaning`` says."""
+    for pair in pairs:
+        if len(pair) != 2 or any(c not in COLORS for c in pair) or pair[0] == pair[1]:
+            raise ValueError(f"{name} {pair!r}: give {meaning}, two different colours of {', '.join(COLORS)}")
+
+
 class MarkerDetector:
     """The blob pipeline with its loaded thresholds (immutable after construction)."""
 
@@ -1707,19 +1715,14 @@ class MarkerDetector:
         pair = self.params.blob.channel_order_pair
         if pair and (len(pair) != 2 or any(c not in PAINT_CHANNEL for c in pair)):
             raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)}, or ()")
-        for pair in self.params.fringe.complement_pairs:
-            if len(pair) != 2 or any(c not in COLORS for c in pair) or pair[0] == pair[1]:
-                raise ValueError(f"FringeParams.complement_pairs {pair!r}: give (detection, fringe), two different "
-                                 f"colours of {', '.join(COLORS)}")
+        _check_color_pairs(self.params.fringe.complement_pairs, name="FringeParams.complement_pairs",
+                           meaning="(detection, fringe)")
         tp = self.params.tinted
         if tp.enabled:
             if set(self.thresholds.difference) != set(COLORS):
                 raise ValueError("TintedPaintParams is enabled but the colour thresholds have no difference hue "
                                  "ranges; rerun `python -m vision.calibrate`, or pass TintedPaintParams(enabled=False)")
-            for pair in tp.relabel_pairs:
-                if len(pair) != 2 or any(c not in COLORS for c in pair) or pair[0] == pair[1]:
-                    raise ValueError(f"TintedPaintParams.relabel_pairs {pair!r}: give (read as, paint), two different "
-                                     f"colours of {', '.join(COLORS)}")
+            _check_color_pairs(tp.relabel_pairs, name="TintedPaintParams.relabel_pairs", meaning="(read as, paint)")
 
     def detect(self, image: np.ndarray, *, hint: DetectionHint | None = None, t_s: float = float("nan")
                ) -> list[MarkerDetection]:
@@ -2021,7 +2024,7 @@ class MarkerDetector:
                 if boxy is None:
                     boxy = outline_radius_spread(
                         _outer_contour(blob), ellipse=_moment_ellipse(cv2.moments(blob)), origin=(0, 0),
-                        smooth_fraction=bp.elliptical.outline.smooth_fraction) >= box.min_blob_radius_spread
+                        smooth_fraction=box.part_outline.smooth_fraction) >= box.min_blob_radius_spread
                 return boxy
 
             def replaced(core: np.ndarray, *, by_item_12: bool) -> bool:
