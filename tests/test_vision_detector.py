@@ -1705,6 +1705,30 @@ def test_green_paint_read_yellow_under_red_light_is_relabelled_green():
         assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
 
 
+def test_green_paint_read_yellow_that_fails_yellow_s_tests_is_found_by_its_difference():
+    """Under a stronger pink ghost (+0.3 x (1, 0.3, 0.3)) green paint still reads yellow, but its ring, lit by the
+    same ghost, is as chromatic as it is: no yellow blob passes the ring contrast, so there is nothing to relabel.
+    With green not found yet, the blobs of yellow's hue range are classified by their difference from their ring
+    (TintedPaintParams.read_as_search): green's, a "tinted" green at the disc's centre.  Yellow paint under the
+    same ghost stays one yellow detection, and the ghost alone gives nothing."""
+    default, off = _tinted(), _tinted(read_as_search=False)
+    for patch in ("green", "yellow", "nothing"):
+        img = _under_a_red_ghost(patch=patch, ghost_rgb=(1.0, 0.3, 0.3), ghost_level=0.3)
+        found = {name: [d for d in det.detect(img) if d.color != "red"] for name, det in (("default", default),
+                                                                                           ("off", off))}
+        if patch == "green":
+            assert found["off"] == [], found
+            (d,) = found["default"]                      # measured at (210.5, 110.5), radius 20.0
+            assert (d.color, d.source) == ("green", "tinted"), d
+            assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0 and abs(d.radius_px - 20.0) < 2.0, d
+        elif patch == "yellow":
+            for name in found:
+                (d,) = found[name]
+                assert (d.color, d.source) == ("yellow", "blob") and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0
+        else:
+            assert found == {"default": [], "off": []}, found
+
+
 def test_tinted_paint_needs_difference_ranges_and_valid_pairs():
     """The stage needs ColorThresholds.difference (the calibration's step 3b) and pairs of two colours: refused at
     construction with a message saying what to do."""

@@ -782,7 +782,7 @@ class TintedPaintParams:
         d = L(blob) - L(ring) = (rho_paint - rho_ground) E      (L linear radiance, :func:`ring_difference`)
 
     whose hue (:func:`_difference_hues`) is the paint's against a neutral ground; its range per colour is
-    calibrated from ground-truth markers (``ColorThresholds.difference``).  Two uses, both on the full frame only:
+    calibrated from ground-truth markers (``ColorThresholds.difference``).  Three uses, all on the full frame only:
 
     - **between the ranges**, for the colours not found in the frame yet: the pixels whose hue lies in no
       colour's range and whose chroma reaches the lowest of the colours' calibrated floors form blobs; a blob
@@ -798,6 +798,11 @@ class TintedPaintParams:
       paint reflects red as well as green, so its d stays in yellow's range on any ground; green paint under red
       light reads yellow.  Over the paper sets 0-9 the other pairs' relabels were more often wrong than right
       (green and red markers on tinted grounds, where d leaves the ground's hue out of neutral).
+    - **read as**, for the second colour of a pair in ``relabel_pairs`` not found in the frame yet
+      (``read_as_search``, Detector item 24): the pixels of the first colour's hue range at that chroma floor form
+      blobs, tested as between the ranges for the second colour alone.  Under a stronger ghost the ring is lit as
+      much as the paint, so green paint that reads yellow has no ring contrast, no yellow blob passes and there
+      is nothing to relabel (generator paper sets 0-29: 7 lens-flare green markers found, 0.2-2.3 px off).
     """
 
     enabled: bool = True
@@ -810,6 +815,8 @@ class TintedPaintParams:
     min_absorbed_dn: float = 4.0    # 8-bit levels, range 0-255: as VeiledPaintParams.min_absorbed_dn
     score: float = 0.3              # MarkerDetection.score of a tinted detection (range 0-1; as frame_surround's)
     relabel_pairs: tuple[tuple[str, str], ...] = (("yellow", "green"),)   # (read as, paint), colours of COLORS
+    read_as_search: bool = True     # and, for a pair whose paint is not found yet, the blobs of the first colour's
+                                    # hue range, as between the ranges, for the second colour alone
 
 
 @dataclass(frozen=True)
@@ -2208,59 +2215,69 @@ class MarkerDetector:
         tp, bp = self.params.tinted, self.params.blob
         ranges = self.thresholds.blob
         gap_lut, gap_index, neighbours = _hue_gaps(tuple(sorted(ranges.items())))
-        mask = cv2.bitwise_and(cv2.LUT(hue, gap_lut), _at_least(sat, min(r.sat_min for r in ranges.values())))
-        box = _crop_around(mask, pad_px=CROP_PAD_PX)
-        if box is None:
-            return []
-        ys, xs, crop_origin = box
-        mask = mask[ys, xs]
+        chroma_ok = _at_least(sat, min(r.sat_min for r in ranges.values()))
+        # (mask, the colours a blob of it may pass as, given its pixels' hues): the gaps between the ranges, and
+        # (read_as_search) the ranges of the colours that a wanted colour's paint under coloured light reads as
+        searches = [(cv2.bitwise_and(cv2.LUT(hue, gap_lut), chroma_ok),
+                     lambda hues: neighbours[int(np.argmax(np.bincount(gap_index[hues] + 1)[1:]))])]
+        if tp.read_as_search:
+            for read_as, paint in tp.relabel_pairs:
+                if paint in colors:
+                    searches.append((cv2.bitwise_and(cv2.LUT(hue, _hue_lut(ranges[read_as])), chroma_ok),
+                                     lambda hues, paint=paint: (paint,)))
         h, w = img.shape[:2]
         (x0, y0), (FW, FH) = origin, full_size
         m = bp.border_margin_px
         max_area = bp.max_area_frac * FW * FH
         max_a = tp.max_size_ratio * max(d.radius_px for d in found)
         out: list[MarkerDetection] = []
-        for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=crop_origin)[0]:
-            if len(cnt) < 3:
+        for mask, allowed in searches:
+            box = _crop_around(mask, pad_px=CROP_PAD_PX)
+            if box is None:
                 continue
-            bx, by, bw, bh = cv2.boundingRect(cnt)
-            if bw * bh < tp.min_area_px or bw * bh > max_area:
-                continue
-            if bx + x0 < m or by + y0 < m or bx + x0 + bw > FW - m or by + y0 + bh > FH - m:
-                continue                                    # cut by the frame
-            blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=crop_origin)
-            area = cv2.countNonZero(blob)
-            if area < tp.min_area_px:
-                continue
-            ell = _moment_ellipse(cv2.moments(blob))
-            cx, cy, a, b, _ = ell
-            if (not (bp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi) or b / a < bp.min_axis_ratio
-                    or not tp.min_semi_major_px <= a <= max_a):
-                count("tinted_shape")
-                continue
-            (RX0, RY0, RX1, RY1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=bp.ring_px, w=w, h=h)
-            if not cv2.countNonZero(ring):
-                continue
-            box_img = img[RY0:RY1, RX0:RX1]
-            d, ring_lin = _ring_medians(cv2.LUT(box_img, _decode_lut16()), inner=inner, ring=ring)
-            hd = difference_hue(d)
-            owners = [c for c in COLORS if _hue_lut(self.thresholds.difference[c])[hd]]
-            gap = int(np.argmax(np.bincount(gap_index[hue[by:by + bh, bx:bx + bw][blob > 0]] + 1)[1:]))
-            if len(owners) != 1 or owners[0] not in neighbours[gap] or owners[0] not in colors:
-                count("tinted_difference")
-                continue
-            color = owners[0]
-            if not elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=tp.outline):
-                count("tinted_outline")
-                continue
-            mc = min_channel(box_img)
-            if (not difference_has_hue(d, ring_lin, min_relative_chroma=tp.min_relative_chroma)
-                    or median_dn(mc, mask=ring) - median_dn(mc, mask=inner) < tp.min_absorbed_dn):
-                count("tinted_contrast")
-                continue
-            out.append(MarkerDetection(color=color, u_px=cx + bx + 0.5 + x0, v_px=cy + by + 0.5 + y0,
-                                       radius_px=float(a), score=tp.score, t_s=t_s, source="tinted"))
-            blobs[id(out[-1])] = (bx, by, blob)
+            ys, xs, crop_origin = box
+            mask = mask[ys, xs]
+            for cnt in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=crop_origin)[0]:
+                if len(cnt) < 3:
+                    continue
+                bx, by, bw, bh = cv2.boundingRect(cnt)
+                if bw * bh < tp.min_area_px or bw * bh > max_area:
+                    continue
+                if bx + x0 < m or by + y0 < m or bx + x0 + bw > FW - m or by + y0 + bh > FH - m:
+                    continue                                    # cut by the frame
+                blob = _filled_blob(cnt, box=(bx, by, bw, bh), mask=mask, origin=crop_origin)
+                area = cv2.countNonZero(blob)
+                if area < tp.min_area_px:
+                    continue
+                ell = _moment_ellipse(cv2.moments(blob))
+                cx, cy, a, b, _ = ell
+                if (not (bp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi) or b / a < bp.min_axis_ratio
+                        or not tp.min_semi_major_px <= a <= max_a):
+                    count("tinted_shape")
+                    continue
+                (RX0, RY0, RX1, RY1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=bp.ring_px, w=w, h=h)
+                if not cv2.countNonZero(ring):
+                    continue
+                box_img = img[RY0:RY1, RX0:RX1]
+                d, ring_lin = _ring_medians(cv2.LUT(box_img, _decode_lut16()), inner=inner, ring=ring)
+                hd = difference_hue(d)
+                owners = [c for c in COLORS if _hue_lut(self.thresholds.difference[c])[hd]]
+                if (len(owners) != 1 or owners[0] not in allowed(hue[by:by + bh, bx:bx + bw][blob > 0])
+                        or owners[0] not in colors):
+                    count("tinted_difference")
+                    continue
+                color = owners[0]
+                if not elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=tp.outline):
+                    count("tinted_outline")
+                    continue
+                mc = min_channel(box_img)
+                if (not difference_has_hue(d, ring_lin, min_relative_chroma=tp.min_relative_chroma)
+                        or median_dn(mc, mask=ring) - median_dn(mc, mask=inner) < tp.min_absorbed_dn):
+                    count("tinted_contrast")
+                    continue
+                out.append(MarkerDetection(color=color, u_px=cx + bx + 0.5 + x0, v_px=cy + by + 0.5 + y0,
+                                           radius_px=float(a), score=tp.score, t_s=t_s, source="tinted"))
+                blobs[id(out[-1])] = (bx, by, blob)
         return out
 
     def _surround_rescue(self, img: np.ndarray, *, pred: "PredictedMarker", half_px: float, origin: tuple[int, int],
