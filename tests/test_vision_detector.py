@@ -1377,16 +1377,27 @@ def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
 
 
 def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 34.0, 27.0),
-                       box: bool = True, disc_radius_px: float = 20.0, edge_jitter_px: float = 0.0) -> np.ndarray:
+                       box: bool = True, disc_radius_px: float = 20.0, edge_jitter_px: float = 0.0,
+                       edge_bumps: float = 0.0) -> np.ndarray:
     """An under-exposed floor (30 DN, noise 1 DN) with a dark green paint disc of ``disc_radius_px`` at (220, 240)
     and (``box``) a parallelogram of 20 px discs' area in the same paint at (420, 240) (an occluder box seen
     obliquely), 4x4 supersampled.  Their raw chroma, by default 9 levels over a floor of 0 (its noise common to the
     channels), lies between 0.75 and 1 of BlobParams.min_raw_contrast_dn.  ``edge_jitter_px``: the disc's radius
-    varies by that standard deviation from pixel to pixel (a ragged edge)."""
+    varies by that standard deviation from pixel to pixel (a ragged edge); ``edge_bumps``: it varies round the disc
+    by the harmonics 5-9 of the angle, each of that relative amplitude, at random phases (an edge that noise and a
+    threshold have made ragged over several pixels)."""
     rng = np.random.default_rng(seed)
     floor = np.array([30.0, 30.0, 30.0], np.float32)
     img = floor + rng.normal(0.0, 1.0, (480, 640, 1)).astype(np.float32)
-    if edge_jitter_px > 0.0:
+    if edge_bumps > 0.0:
+        phases = rng.uniform(0.0, 2.0 * math.pi, 5)
+
+        def radius(x, y):
+            theta = np.arctan2(y - 240.0, x - 220.0)
+            return disc_radius_px * (1.0 + edge_bumps * sum(np.cos(k * theta + ph) for k, ph in zip(range(5, 10),
+                                                                                               phases)))
+        shapes = [_coverage(lambda x, y: np.hypot(x - 220.0, y - 240.0) <= radius(x, y))]
+    elif edge_jitter_px > 0.0:
         jitter = rng.normal(0.0, edge_jitter_px, (480, 640)).astype(np.float32)
         shapes = [_coverage(lambda x, y: np.hypot(x - 220.0, y - 240.0)
                             <= disc_radius_px + jitter[y.astype(int), x.astype(int)])]
@@ -1456,13 +1467,40 @@ def test_elliptical_outline_spread_is_of_the_smoothed_radius():
     from vision.detector import DetectorParams, EllipticalOutlineParams, MarkerDetector, OutlineShapeParams
     P = DetectorParams()
     off = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
-        P.blob, elliptical=EllipticalOutlineParams(outline=OutlineShapeParams(smooth_fraction=0.0)))))
+        P.blob, elliptical=EllipticalOutlineParams(outline=OutlineShapeParams(smooth_fraction=0.0),
+                                                   large_min_fill=math.inf))))   # item 25 would take it
     for seed in range(4):
         img = _dark_disc_and_box(seed=seed, box=False, disc_radius_px=12.0, edge_jitter_px=2.0)
         (d,) = MarkerDetector().detect(img)        # measured 0.2-0.5 px from (220, 240), radius 12.6-13.0 px
         assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 1.0, d
         dets, rejected = off.detect_with_rejections(img)
         assert dets == [] and rejected.get("contrast") == 1, (dets, rejected)
+
+
+def test_large_blob_with_a_ragged_outline_and_no_corners_needs_fewer_noise_sigmas():
+    """EllipticalOutlineParams.large (Detector item 25): the dark green disc of ``_dark_disc_and_box`` whose edge
+    bulges by 8-10 % over the angle's harmonics 5-9 (outline spread about 0.10-0.13, over item 17's 0.09) is found
+    at its centre by the looser spread limit for blobs of 400 px and more, and lost without it; the parallelogram of
+    the same paint beside it has a spread of 0.10 too, but its corners (outline_corner_amplitude 0.13, the disc
+    under 0.01) keep it out, and it is found once the corner limit is lifted."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    P = DetectorParams()
+
+    def with_large(**changes):
+        return MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
+            P.blob, elliptical=dataclasses.replace(P.blob.elliptical, **changes))))
+
+    off, cornered = with_large(large_min_fill=math.inf), with_large(large_max_corner_amplitude=1.0)
+    for amplitude, seed in ((0.08, 0), (0.08, 1), (0.1, 2), (0.1, 3)):
+        img = _dark_disc_and_box(seed=seed, edge_bumps=amplitude)
+        (d,) = MarkerDetector().detect(img)        # measured 0.1-0.3 px from (220, 240), semi-major 21-22 px
+        assert d.color == "green" and math.hypot(d.u_px - 220.0, d.v_px - 240.0) < 0.5, d
+        assert abs(d.radius_px - 21.5) < 1.0, d
+        dets, rejected = off.detect_with_rejections(img)
+        assert dets == [] and rejected.get("contrast") == 2, (dets, rejected)
+        assert sorted(round(d.u_px) for d in cornered.detect(img)) == [220, 420]
 
 
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:

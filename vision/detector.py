@@ -208,12 +208,25 @@ class EllipticalOutlineParams:
     that fills its rotated rectangle is the box test's, ``BlobParams.max_rect_like``) and small noise blobs
     (under 150 px).  The fixed floor ``BlobParams.min_sat_contrast`` still applies.  Two sigmas since the
     twenty-eighth session (three before; vision/README.md Detector item 17).
+
+    Item 25: under noise and low exposure the threshold cuts a marker's outline ragged over several pixels
+    (smoothed spreads 0.09-0.23 for the markers of 400-2000 px missed there on the generator paper sets 0-29, most
+    at 1.5-3.8 of the per-pixel sigmas), past ``outline``'s 0.09, where a view of a square also lies (0.10).  What a
+    square has and a ragged disc has not is corners: its radius round the moment ellipse peaks four times
+    (:func:`outline_corner_amplitude`).  So a blob of ``large.min_area_px`` or more whose spread is at most
+    ``large.max_radius_spread``, which fills ``large_min_fill`` of its moment ellipse and whose corner amplitude is
+    at most ``large_max_corner_amplitude`` needs the same fewer sigmas.
     """
 
     outline: OutlineShapeParams = field(default_factory=OutlineShapeParams)  # blobs with an elliptical outline ...
     contrast_noise_k: float = 2.0   # ... need this many noise sigmas in both noise tests instead of
                                     # BlobParams.contrast_noise_k, and min_raw_contrast_dn scaled alike (range 0-10;
                                     # BlobParams.contrast_noise_k: off)
+    large: OutlineShapeParams = OutlineShapeParams(min_area_px=400, max_radius_spread=0.16)   # and blobs this
+                                    # large whose outline is this close to an ellipse ...
+    large_min_fill: float = 0.88    # ... that fill this much of their moment ellipse (range 0-1.12; larger: off)
+    large_max_corner_amplitude: float = 0.11   # ... and have no corners: outline_corner_amplitude at most this
+                                    # (range 0-1; a view of a square 0.13, a disc 0.00-0.01)
 
 
 @dataclass(frozen=True)
@@ -958,6 +971,28 @@ def outline_radius_spread(cnt: np.ndarray, *, ellipse: tuple[float, float, float
         rho = np.convolve(np.concatenate((rho[-k:], rho, rho[:k])), np.full(w, 1.0 / w), mode="valid")
     mean = float(rho.mean())
     return float(rho.std()) / mean if mean > 0.0 else math.inf
+
+
+def outline_corner_amplitude(cnt: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
+                             origin: tuple[int, int], harmonic: int = 4, samples: int = 64) -> float:
+    """The amplitude of a blob's outline radius at ``harmonic`` cycles round its moment ellipse, over the mean:
+
+        A_k = 2 |sum_j rho(theta_j) exp(-i k theta_j)| / sum_j rho(theta_j),   theta_j = 2 pi j / samples
+
+    with rho as in :func:`outline_radius_spread` and theta the angle in the frame where the ellipse is a unit
+    circle (rho interpolated there from the contour's points).  Why: that frame maps every view of a square (any
+    parallelogram) back onto a square, whose radius peaks at its 4 corners: A_4 of about 0.13 whatever the view,
+    while an outline made ragged by noise spreads its departure over many harmonics (and a disc has none)."""
+    cx, cy, a, b, ang = ellipse
+    d = cnt.reshape(-1, 2).astype(np.float64) - (origin[0] + cx, origin[1] + cy)
+    c, s = math.cos(ang), math.sin(ang)
+    x, y = (d[:, 0] * c + d[:, 1] * s) / a, (d[:, 1] * c - d[:, 0] * s) / b
+    theta, rho = np.arctan2(y, x), np.hypot(x, y)
+    order = np.argsort(theta)
+    grid = np.arange(samples) * (2.0 * math.pi / samples) - math.pi
+    r = np.interp(grid, theta[order], rho[order], period=2.0 * math.pi)
+    total = float(r.sum())
+    return 2.0 * abs(complex(np.dot(r, np.exp(-1j * harmonic * grid)))) / total if total > 0.0 else math.inf
 
 
 def elliptical_outline(outline: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
@@ -1881,7 +1916,10 @@ class MarkerDetector:
                 return elliptical
 
             if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
-                    and outline_is_elliptical()):
+                    and (outline_is_elliptical() or (fill >= ep.large_min_fill and elliptical_outline(
+                        cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=ep.large)
+                        and outline_corner_amplitude(cnt, ellipse=ell, origin=(bx, by))
+                        <= ep.large_max_corner_amplitude))):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
