@@ -1353,6 +1353,17 @@ def _outline_spread(mask: np.ndarray, smooth_fraction: float | None = None) -> f
                                  origin=(x, y), smooth_fraction=smooth_fraction)
 
 
+def _parallelogram_mask(*, w: float, h: float, angle_deg: float, shear: float) -> np.ndarray:
+    """A (100, 100) 0/1 mask: a w x h rectangle sheared by ``shear`` along x and turned by ``angle_deg``, centred."""
+    import cv2
+    m = np.zeros((100, 100), np.uint8)
+    corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]], np.float64) / 2.0
+    corners[:, 0] += shear * corners[:, 1]
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    cv2.fillPoly(m, [np.rint(corners @ np.array([[c, s], [-s, c]]) + 50.0).astype(np.int32)], 1)
+    return m
+
+
 def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
     """The moment ellipse is affine-covariant: a pixelised ellipse of any axes and angle keeps its outline on it
     (spread under 0.07 from 3 px semi-minor up), a rectangle or parallelogram of any aspect does not (0.10 and up,
@@ -1364,16 +1375,44 @@ def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
         cv2.ellipse(m, (50, 50), (a, b), ang, 0, 360, 1, thickness=-1)
         assert _outline_spread(m) < 0.07, (a, b, ang, _outline_spread(m))
     for w, h, ang, shear in [(20, 20, 0, 0.0), (30, 12, 30, 0.0), (24, 24, 45, 0.7), (12, 20, 20, -0.5)]:
-        m = np.zeros((100, 100), np.uint8)
-        corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]], np.float64) / 2.0
-        corners[:, 0] += shear * corners[:, 1]
-        c, s = math.cos(math.radians(ang)), math.sin(math.radians(ang))
-        pts = corners @ np.array([[c, s], [-s, c]]) + 50.0
-        cv2.fillPoly(m, [np.rint(pts).astype(np.int32)], 1)
+        m = _parallelogram_mask(w=w, h=h, angle_deg=ang, shear=shear)
         assert _outline_spread(m) > 0.10, (w, h, ang, shear, _outline_spread(m))
     m = np.zeros((100, 100), np.uint8)
     cv2.ellipse(m, (50, 50), (20, 12), 0, 0, 180, 1, thickness=-1)
     assert _outline_spread(m) > 0.10
+
+
+def test_outline_corner_amplitude_tells_every_view_of_a_square_from_a_disc_ragged_or_not():
+    """outline_corner_amplitude (Detector item 25): in the frame where the moment ellipse is a unit circle every
+    view of a square is a square again, so rectangles and parallelograms of any aspect, angle and shear keep their
+    4-cycle amplitude (measured 0.138-0.142) over the 0.11 limit; pixelised ellipses stay at 0.002-0.022, and a disc
+    whose radius bulges by 8 % at each of the harmonics 5-9 at 0.002-0.006, though its spread (0.11-0.12) is past a
+    square's."""
+    import cv2
+
+    from vision.detector import EllipticalOutlineParams, _moment_ellipse, outline_corner_amplitude
+    limit = EllipticalOutlineParams().large_max_corner_amplitude
+
+    def amplitude(m: np.ndarray) -> float:
+        cnt = max(cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
+        x, y, w, h = cv2.boundingRect(cnt)
+        return outline_corner_amplitude(cnt, ellipse=_moment_ellipse(cv2.moments(m[y:y + h, x:x + w], True)),
+                                        origin=(x, y))
+
+    for a, b, ang in [(10, 10, 0), (20, 8, 30), (30, 20, 70), (12, 4, 10), (40, 6, 135)]:
+        m = np.zeros((100, 100), np.uint8)
+        cv2.ellipse(m, (50, 50), (a, b), ang, 0, 360, 1, thickness=-1)
+        assert amplitude(m) < 0.03, (a, b, ang, amplitude(m))
+    for w, h, ang, shear in [(20, 20, 0, 0.0), (30, 12, 30, 0.0), (24, 24, 45, 0.7), (12, 20, 20, -0.5), (40, 16, 80, 0.3)]:
+        m = _parallelogram_mask(w=w, h=h, angle_deg=ang, shear=shear)
+        assert 0.12 <= amplitude(m) <= 0.16 and amplitude(m) > limit, (w, h, ang, shear, amplitude(m))
+    yy, xx = np.mgrid[0:100, 0:100] + 0.5
+    theta = np.arctan2(yy - 50.0, xx - 50.0)
+    for seed in range(4):
+        phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, 5)
+        radius = 30.0 * (1.0 + 0.08 * sum(np.cos(k * theta + ph) for k, ph in zip(range(5, 10), phases)))
+        m = (np.hypot(xx - 50.0, yy - 50.0) <= radius).astype(np.uint8)
+        assert amplitude(m) < 0.02 and _outline_spread(m) > 0.09, (seed, amplitude(m), _outline_spread(m))
 
 
 def _dark_disc_and_box(*, seed: int, paint: tuple[float, float, float] = (25.0, 34.0, 27.0),
@@ -1479,10 +1518,10 @@ def test_elliptical_outline_spread_is_of_the_smoothed_radius():
 
 def test_large_blob_with_a_ragged_outline_and_no_corners_needs_fewer_noise_sigmas():
     """EllipticalOutlineParams.large (Detector item 25): the dark green disc of ``_dark_disc_and_box`` whose edge
-    bulges by 8-10 % over the angle's harmonics 5-9 (outline spread about 0.10-0.13, over item 17's 0.09) is found
-    at its centre by the looser spread limit for blobs of 400 px and more, and lost without it; the parallelogram of
-    the same paint beside it has a spread of 0.10 too, but its corners (outline_corner_amplitude 0.13, the disc
-    under 0.01) keep it out, and it is found once the corner limit is lifted."""
+    bulges by 8-10 % over the angle's harmonics 5-9 (outline spread 0.10-0.13 of its paint's coverage, over item
+    17's 0.09) is found at its centre by the looser spread limit for blobs of 400 px and more, and lost without it;
+    the parallelogram of the same paint beside it has a spread of 0.10 too, but its corners (outline_corner_amplitude
+    0.13-0.14, the disc's 0.002-0.011) keep it out, and it is found once the corner limit is lifted."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector

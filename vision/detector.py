@@ -226,7 +226,7 @@ class EllipticalOutlineParams:
                                     # large whose outline is this close to an ellipse ...
     large_min_fill: float = 0.88    # ... that fill this much of their moment ellipse (range 0-1.12; larger: off)
     large_max_corner_amplitude: float = 0.11   # ... and have no corners: outline_corner_amplitude at most this
-                                    # (range 0-1; a view of a square 0.13, a disc 0.00-0.01)
+                                    # (range 0-1; views of a square 0.138-0.142, pixelised ellipses 0.002-0.022)
 
 
 @dataclass(frozen=True)
@@ -981,7 +981,7 @@ def outline_corner_amplitude(cnt: np.ndarray, *, ellipse: tuple[float, float, fl
 
     with rho as in :func:`outline_radius_spread` and theta the angle in the frame where the ellipse is a unit
     circle (rho interpolated there from the contour's points).  Why: that frame maps every view of a square (any
-    parallelogram) back onto a square, whose radius peaks at its 4 corners: A_4 of about 0.13 whatever the view,
+    parallelogram) back onto a square, whose radius peaks at its 4 corners: A_4 of 0.14 whatever the view,
     while an outline made ragged by noise spreads its departure over many harmonics (and a disc has none)."""
     cx, cy, a, b, ang = ellipse
     d = cnt.reshape(-1, 2).astype(np.float64) - (origin[0] + cx, origin[1] + cy)
