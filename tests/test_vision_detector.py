@@ -1385,7 +1385,7 @@ def test_outline_radius_spread_tells_every_view_of_a_disc_from_a_square():
 def test_outline_corner_amplitude_tells_every_view_of_a_square_from_a_disc_ragged_or_not():
     """outline_corner_amplitude (Detector item 25): in the frame where the moment ellipse is a unit circle every
     view of a square is a square again, so rectangles and parallelograms of any aspect, angle and shear keep their
-    4-cycle amplitude (measured 0.138-0.142) over the 0.11 limit; pixelised ellipses stay at 0.002-0.022, and a disc
+    4-cycle amplitude (measured 0.138-0.142) over the 0.10 limit; pixelised ellipses stay at 0.002-0.022, and a disc
     whose radius bulges by 8 % at each of the harmonics 5-9 at 0.002-0.006, though its spread (0.11-0.12) is past a
     square's."""
     import cv2

@@ -225,8 +225,9 @@ class EllipticalOutlineParams:
     large: OutlineShapeParams = OutlineShapeParams(min_area_px=400, max_radius_spread=0.16)   # and blobs this
                                     # large whose outline is this close to an ellipse ...
     large_min_fill: float = 0.88    # ... that fill this much of their moment ellipse (range 0-1.12; larger: off)
-    large_max_corner_amplitude: float = 0.11   # ... and have no corners: outline_corner_amplitude at most this
-                                    # (range 0-1; views of a square 0.138-0.142, pixelised ellipses 0.002-0.022)
+    large_max_corner_amplitude: float = 0.10   # ... and have no corners: outline_corner_amplitude at most this
+                                    # (range 0-1; views of a square 0.138-0.142, pixelised ellipses 0.002-0.022;
+                                    # 0.11 let a box 91 % over a marker, cut by a line, through at 0.102)
 
 
 @dataclass(frozen=True)
