@@ -449,8 +449,8 @@ class BoxMergeParams:
     own outline is an ellipse (``part_outline``); where item 12's own limits split it, its part needs no more."""
 
     enabled: bool = True
-    min_blob_radius_spread: float = 0.09  # :func:`outline_radius_spread` of the blob, at least this (0-1; the
-                                    # largest an elliptical outline has, OutlineShapeParams.max_radius_spread) ...
+    min_blob_radius_spread: float = OutlineShapeParams.max_radius_spread  # :func:`outline_radius_spread` of the
+                                    # blob, at least this (0-1; the largest an elliptical outline has, 0.09) ...
     min_separation_dn: float = 12.0   # chroma levels (0-255): ... its chroma classes' means this far apart ...
     min_offset_major_frac: float = 0.2  # ... the upper class's centroid this many semi-majors off its centre ...
     min_darkness_separation_dn: float = 15.0  # min-channel levels (0-255): ... or, failing that, its min
@@ -1916,11 +1916,15 @@ class MarkerDetector:
                                                     limits=ep.outline)
                 return elliptical
 
-            if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
-                    and (outline_is_elliptical() or (fill >= ep.large_min_fill and elliptical_outline(
-                        cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=ep.large)
+            def outline_is_ragged_without_corners() -> bool:
+                """Item 25: a large blob that fills its moment ellipse, its outline ragged but with no corners."""
+                return (fill >= ep.large_min_fill
+                        and elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=ep.large)
                         and outline_corner_amplitude(cnt, ellipse=ell, origin=(bx, by))
-                        <= ep.large_max_corner_amplitude))):
+                        <= ep.large_max_corner_amplitude)
+
+            if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
+                    and (outline_is_elliptical() or outline_is_ragged_without_corners())):
                 noise_k = ep.contrast_noise_k          # in the local noise test below as well
             noise_contrast = noise_k * noise_per_sigma
             mc = None                           # the min channel around the blob, once computed
