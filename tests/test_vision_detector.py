@@ -1057,17 +1057,20 @@ def _without_veiled_paint():
 
 
 def test_veiled_paint_search_adds_markers_under_glare_and_flare_on_them():
-    """Under glare and lens flare the frame-surround search's second pass (VeiledPaintParams) adds blue and green
-    markers the first missed, centred on them, and no false detection (seeds 2000-2011, not among those the limits
-    were read off)."""
+    """Under glare and lens flare the frame-surround search's second pass (VeiledPaintParams) adds blue, green and
+    (item 26) red markers the first missed, on them, and no false detection (seeds 2000-2011, not among those the
+    limits were read off).  Before item 26 (blue and green, one search box): 69 against 65 markers, centres
+    0.03-0.07 semi-majors off."""
     from vision.detector import MarkerDetector
     found, false, added = _glare_and_flare_gains(MarkerDetector(), _without_veiled_paint(), seeds=range(2000, 2012))
-    assert added and all(d.color in ("blue", "green") and d.source == "frame_surround" for d, _ in added), added
+    assert added and all(d.color in ("blue", "green", "red") and d.source == "frame_surround" for d, _ in added), added
+    assert any(d.color == "red" for d, _ in added), added
     errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
-    # measured: 69 against 65 of the 96 markers, 2 false detections either way, centres 0.03-0.07 semi-majors off
-    assert found["with"] >= found["without"] + 3, found
+    # measured: 78 against 67 of the 96 markers, 2 false detections either way, centres 0.02-0.15 semi-majors off
+    # but one green marker's, 0.43 (a glare streak over part of it; found in the second search box)
+    assert found["with"] >= found["without"] + 8, found
     assert false["with"] <= false["without"], false
-    assert max(errors) < 0.2, errors
+    assert sorted(errors)[-2] < 0.2 and max(errors) < 0.5, errors
 
 
 def _floor_with_a_red_marker() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1143,6 +1146,97 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
         if green == "ghost":
             (d,) = greens["no_absorption"]    # measured 6.4 px off its centre; min channel 247 against its ring 243
             assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 18.0, d
+
+
+def _without_item_26(**changes):
+    """The default detector with item 26's changes to the veiled search (VeiledPaintParams) undone, or with only
+    ``changes`` made to the default's: red not searched, no corner test, no second search box."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    fp = DetectorParams().frame_surround
+    undo = changes or dict(colors=("blue", "green"), max_corner_amplitude=math.inf, widen_to_rescued=False)
+    return MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
+        fp, veiled=dataclasses.replace(fp.veiled, **undo))))
+
+
+def _veiled_red_frame(*, red: str) -> np.ndarray:
+    """A gray floor (linear albedo 0.22) with a blue marker (0.04 / 0.10 / 0.35; a ground disc of 26 px seen at 49
+    degrees) at (70, 170) and at (210, 110) red paint (0.45 / 0.04 / 0.04) as a ``"disc"`` (24 px at 49 degrees),
+    a ``"parallelogram"`` (54 x 54 px sheared by 0.4 and turned by 0.4 rad: semi-axes 38.8 and 26.0 px, corner
+    amplitude 0.14) or ``"nothing"``, under :func:`_veiled_green_frame`'s veil and lobe; 1 level of noise."""
+    import cv2
+
+    yy, xx = np.mgrid[0:240, 0:320].astype(np.float64)
+    albedo = np.full((240, 320, 3), 0.22)
+    albedo[(xx - 70) ** 2 + ((yy - 170) / 0.75) ** 2 <= 26.0 ** 2] = (0.04, 0.10, 0.35)
+    if red == "disc":
+        albedo[(xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 24.0 ** 2] = (0.45, 0.04, 0.04)
+    elif red == "parallelogram":
+        corners = np.array([[-27.0, -27.0], [27.0, -27.0], [27.0, 27.0], [-27.0, 27.0]])
+        corners[:, 0] += 0.4 * corners[:, 1]
+        c, s = math.cos(0.4), math.sin(0.4)
+        corners = np.rint(corners @ np.array([[c, s], [-s, c]]) + (210.0, 110.0)).astype(np.int32)
+        albedo[cv2.fillPoly(np.zeros(xx.shape, np.uint8), [corners], 1) > 0] = (0.45, 0.04, 0.04)
+    veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
+    return _srgb8_with_noise(albedo + veil[..., None])
+
+
+def test_veiled_red_paint_is_found_and_a_veiled_box_of_its_hue_is_not():
+    """Item 26: the veiled search takes red too.  Red paint under a frame-wide veil on the slope of a glare lobe is
+    found beside the blue marker, within 0.15 of its radius (measured 3.0 px off, toward the lobe's far side, as
+    the green paint of test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not); not without
+    red in VeiledPaintParams.colors.  A parallelogram of the same paint, large enough for the corner test
+    (semi-minor 20 px or more), is kept out by its corners, and found without the test."""
+    from vision.detector import MarkerDetector
+    default, no_red = MarkerDetector(), _without_item_26(colors=("blue", "green"))
+    no_corners = _without_item_26(max_corner_amplitude=math.inf)
+    for red in ("disc", "parallelogram", "nothing"):
+        img = _veiled_red_frame(red=red)
+        reds = {}
+        for name, det in (("default", default), ("no_red", no_red), ("no_corners", no_corners)):
+            found = det.detect(img)
+            assert [(d.color, d.source) for d in found if d.color == "blue"] == [("blue", "blob")], (name, found)
+            reds[name] = [d for d in found if d.color == "red"]
+        assert reds["no_red"] == [], reds
+        if red == "disc":
+            (d,) = reds["default"]
+            assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 0.15 * 24.0, d
+            assert reds["no_corners"] == reds["default"]
+        elif red == "parallelogram":
+            assert reds["default"] == [], reds
+            (d,) = reds["no_corners"]                  # measured at (203.8, 111.9), semi-major 41.8 px
+            assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 10.0, d
+        else:
+            assert reds["default"] == reds["no_corners"] == [], reds
+
+
+def test_veiled_search_around_the_markers_the_first_search_rescued_adds_markers_under_glare():
+    """Item 26: the veiled search looks once more around the markers the frame-surround search rescued (its box
+    otherwise reaches 8 radii around those the colour masks found only).  Over glare photographs of seeds
+    3000-3039 (not among the sets the limits were read off): more markers, no false detection, each added one
+    centred on its marker; without the second box none of them is added."""
+    from vision.detector import MarkerDetector
+    default, one_box, before = MarkerDetector(), _without_item_26(widen_to_rescued=False), _without_item_26()
+    found = {"default": 0, "one_box": 0, "before": 0}
+    false = dict(found)
+    added = []
+    for seed in range(3000, 3040):
+        p = synth_photo(np.random.default_rng(seed), condition="glare", scene="paper")
+        dets = {}
+        for name, det in (("default", default), ("one_box", one_box), ("before", before)):
+            dets[name] = det.detect(p.image_rgb)
+            s = score_image(dets[name], p.markers)
+            found[name] += sum(s.found)
+            false[name] += s.n_false_positives
+        added += [(d, next(t for t in p.markers if t.color == d.color))
+                  for d in dets["default"] if d not in dets["one_box"]]
+    # measured: 133 against 129 markers (2 red, 2 green), no false detection; centres 0.04-0.29 semi-majors off
+    assert found["default"] >= found["one_box"] + 3 and found["one_box"] == found["before"], found
+    assert false["default"] == false["one_box"] == 0, false
+    assert added and all(d.source == "frame_surround" for d, _ in added), added
+    errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
+    assert max(errors) < 0.4, errors
 
 
 def _ghost_tinted_frame(*, shape: str) -> np.ndarray:

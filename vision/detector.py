@@ -665,12 +665,18 @@ class VeiledPaintParams:
     Of a colour's passing blobs the one of most local chroma times area is kept, as a "frame_surround" detection.
     Limits read off the generator's paper and approach sets 0-4 (the bench's), the size bound off the sets 5-25;
     sets 26-29 held out (vision/README.md, Detector item 18).
+
+    Item 26 (thirty-third session): red is searched too; a blob of ``corner_min_semi_minor_px`` or more must have
+    no corners (:func:`outline_corner_amplitude`: an occluder box of the hue); and where the first search rescued
+    markers and colours are still missing, this search runs once more in the box around all of them
+    (``widen_to_rescued``; the layout puts the missing markers around the rescued ones too).
     """
 
     enabled: bool = True
-    colors: tuple[str, ...] = ("blue", "green")   # the colours it applies to (any of COLORS): red and yellow are
-                                    # found at 97.8-98.1 % (paper sets 0-4) and their misses under glare are mostly
-                                    # clipped white
+    colors: tuple[str, ...] = ("blue", "green", "red")   # the colours it applies to (any of COLORS): red since
+                                    # item 26 (paper and approach sets 0-47: 77 red markers found, no false
+                                    # detection added, with the corner test below); yellow's blobs here take in
+                                    # the khaki grass at an approach frame's horizon (22 false detections, 80 found)
     ring_px: int = 5                # px, range 1-16: the ring the blob is compared with
     min_local_chroma_k: float = 1.0     # chroma of d_loc at least this many times the pixel threshold (range 0-10)
     min_own_excess_dn: float = 8.0      # 8-bit levels (range 0-255): the blob's median sRGB chroma above the ring's ...
@@ -681,6 +687,15 @@ class VeiledPaintParams:
     min_absorbed_dn: float = 4.0        # 8-bit levels (range 0-255): the min channel's median this far below the ring's
     min_brightness_ratio: float = 0.7   # ... but at least this fraction of it (range 0-1)
     max_size_ratio: float = 2.0         # semi-major at most this many times the largest found (range 1-inf)
+    max_corner_amplitude: float = 0.10  # a blob of semi-minor corner_min_semi_minor_px or more: its
+                                    # outline_corner_amplitude at most this (range 0-1, inf: off), no corners, as
+                                    # EllipticalOutlineParams.large_max_corner_amplitude (an occluder box of the
+                                    # colour's hue) ...
+    corner_min_semi_minor_px: float = 20.0  # ... px, range 0-1000: a pixel of a ragged edge moves the radius in the
+                                    # frame where the ellipse is a circle by 1 / b (thinner blobs' amplitudes are
+                                    # their raggedness)
+    widen_to_rescued: bool = True       # where the first search rescued markers and colours of ``colors`` are
+                                    # still missing, this search once more around all of them (item 26)
 
 
 @dataclass(frozen=True)
@@ -2382,29 +2397,25 @@ class MarkerDetector:
                                source="surround")
 
     def _frame_surround_rescue(self, img: np.ndarray, *, colors: tuple[str, ...], found: list[MarkerDetection],
-                               camera, R_cam_to_runway: np.ndarray | None, t_s: float) -> list[MarkerDetection]:
+                               camera, R_cam_to_runway: np.ndarray | None, t_s: float,
+                               veiled_only: bool = False) -> list[MarkerDetection]:
         """At most one blob of each of ``colors`` relative to its surround in the frame ``img`` around the
         detections ``found`` (:class:`FrameSurroundParams`; for a colour still missing, as veiled paint,
-        :class:`VeiledPaintParams`); blobs centred on one of them are skipped."""
+        :class:`VeiledPaintParams`, and that alone where ``veiled_only``); blobs centred on one of them are
+        skipped."""
         fp, bp = self.params.frame_surround, self.params.blob
+        frame = img
         FH, FW = img.shape[:2]
         k = fp.downsample
         side = k * fp.median_px                 # the surround's square, the frame's pixels
         if FW < side or FH < side:
             return []                           # the frame is smaller than the surround's square
-        # the search box: around the markers found, where the layout puts the others
-        bx0, by0, bx1, by1 = 0, 0, FW, FH
         # nothing found in a photograph: the whole frame, for elliptical outlines only (reach_radii inf: the whole
         # frame for every blob, as before)
         none_found = not found and fp.whole_frame_if_none_found and camera is None and math.isfinite(fp.reach_radii)
-        if math.isfinite(fp.reach_radii) and not none_found:
-            if not found:
-                return []
-            reach = fp.reach_radii * max(o.radius_px for o in found)
-            bx0, bx1 = int(min(o.u_px for o in found) - reach), int(math.ceil(max(o.u_px for o in found) + reach))
-            by0, by1 = int(min(o.v_px for o in found) - reach), int(math.ceil(max(o.v_px for o in found) + reach))
-            bx0, bx1 = _span_within(bx0, bx1, size=side, limit=FW)
-            by0, by1 = _span_within(by0, by1, size=side, limit=FH)
+        if not found and not none_found and math.isfinite(fp.reach_radii):
+            return []
+        bx0, by0, bx1, by1 = _surround_box(found, reach_radii=fp.reach_radii, side=side, size=(FW, FH))
         img = img[by0:by1, bx0:bx1]
         h, w = img.shape[:2]
         decode = _decode_lut16()
@@ -2491,8 +2502,11 @@ class MarkerDetector:
             """The mass of :func:`best_blob` for a blob of paint of ``rng_``'s hue under added light
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
             def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
-                _, _, a, _, _ = ell
+                _, _, a, b, _ = ell
                 if a > vp.max_size_ratio * largest_a:
+                    return None
+                if b >= vp.corner_min_semi_minor_px and outline_corner_amplitude(
+                        _outer_contour(blob), ellipse=ell, origin=(0, 0)) > vp.max_corner_amplitude:
                     return None
                 (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=vp.ring_px, w=w, h=h)
                 if not cv2.countNonZero(ring):
@@ -2520,7 +2534,7 @@ class MarkerDetector:
             return mass
 
         pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
-        searches = [(colors, lambda rng_: stands_out, False)]
+        searches = [] if veiled_only else [(colors, lambda rng_: stands_out, False)]
         if vp.enabled:
             searches.append((vp.colors, veiled_paint, True))
         for wanted, mass_of, veiled in searches:
@@ -2543,6 +2557,15 @@ class MarkerDetector:
                                                  base=0.0, origin=(bx, by), fallback=centre)
                 out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a),
                                            score=fp.score, t_s=t_s, source="frame_surround"))
+        # Item 26: the layout puts the markers still missing around those this search found too; where that box
+        # is larger, the veiled search looks there once more (the box's d is its own: its median surround is
+        # taken over the box, so the first search's results stay as they were)
+        rest = tuple(c for c in colors if c in vp.colors and not any(o.color == c for o in out))
+        if (vp.enabled and vp.widen_to_rescued and not veiled_only and out and rest
+                and _surround_box(found + out, reach_radii=fp.reach_radii, side=side, size=(FW, FH))
+                != (bx0, by0, bx1, by1)):
+            out.extend(self._frame_surround_rescue(frame, colors=rest, found=found + out, camera=camera,
+                                                   R_cam_to_runway=R_cam_to_runway, t_s=t_s, veiled_only=True))
         return out
 
     @staticmethod
@@ -2794,6 +2817,23 @@ def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
             d = _relabelled(d, color=_pair_other(pair, d.color), blobs=blobs, count=count, why="relabelled_clipped")
         out.append(d)
     return out
+
+
+def _surround_box(found: list[MarkerDetection], *, reach_radii: float, side: int, size: tuple[int, int]
+                  ) -> tuple[int, int, int, int]:
+    """The frame-surround search's box (x0, y0, x1, y1) in a frame of ``size`` (W, H): the detections ``found``
+    and ``reach_radii`` of their largest semi-major axis around them, where the layout puts the others, at
+    least ``side`` square (the surround's median square) and inside the frame; the whole frame where ``found``
+    is empty or the reach infinite (:class:`FrameSurroundParams`)."""
+    W, H = size
+    if not found or not math.isfinite(reach_radii):
+        return 0, 0, W, H
+    reach = reach_radii * max(o.radius_px for o in found)
+    x0, x1 = int(min(o.u_px for o in found) - reach), int(math.ceil(max(o.u_px for o in found) + reach))
+    y0, y1 = int(min(o.v_px for o in found) - reach), int(math.ceil(max(o.v_px for o in found) + reach))
+    x0, x1 = _span_within(x0, x1, size=side, limit=W)
+    y0, y1 = _span_within(y0, y1, size=side, limit=H)
+    return x0, y0, x1, y1
 
 
 def _windows(hint: DetectionHint, W: int, H: int) -> list[_Region]:
