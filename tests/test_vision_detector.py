@@ -1058,15 +1058,15 @@ def _without_veiled_paint():
 
 def test_veiled_paint_search_adds_markers_under_glare_and_flare_on_them():
     """Under glare and lens flare the frame-surround search's second pass (VeiledPaintParams) adds blue, green and
-    (item 26) red markers the first missed, on them, and no false detection (seeds 2000-2011, not among those the
-    limits were read off).  Before item 26 (blue and green, one search box): 69 against 65 markers, centres
+    (item 26) red and yellow markers the first missed, on them, and no false detection (seeds 2000-2011, not among
+    those the limits were read off).  Before item 26 (blue and green, one search box): 69 against 65 markers, centres
     0.03-0.07 semi-majors off."""
     from vision.detector import MarkerDetector
     found, false, added = _glare_and_flare_gains(MarkerDetector(), _without_veiled_paint(), seeds=range(2000, 2012))
-    assert added and all(d.color in ("blue", "green", "red") and d.source == "frame_surround" for d, _ in added), added
+    assert added and all(d.source == "frame_surround" for d, _ in added), added
     assert any(d.color == "red" for d, _ in added), added
     errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
-    # measured: 78 against 67 of the 96 markers, 2 false detections either way, centres 0.02-0.15 semi-majors off
+    # measured: 79 against 67 of the 96 markers, 2 false detections either way, centres 0.01-0.14 semi-majors off
     # but one green marker's, 0.43 (a glare streak over part of it; found in the second search box)
     assert found["with"] >= found["without"] + 8, found
     assert false["with"] <= false["without"], false
@@ -1090,13 +1090,14 @@ def _srgb8_with_noise(linear: np.ndarray) -> np.ndarray:
     return np.clip(linear_to_srgb(np.clip(linear, 0.0, 1.0)) * 255.0 + noise, 0, 255).round().astype(np.uint8)
 
 
-def _found_beside_the_red_marker(img: np.ndarray, detectors: dict, *, color: str) -> dict[str, list]:
-    """Each named detector's detections of ``color`` in ``img`` (a frame of :func:`_floor_with_a_red_marker`),
-    after asserting that each finds the red marker as a colour blob and nothing else red."""
+def _found_beside_the_marker(img: np.ndarray, detectors: dict, *, color: str, marker: str) -> dict[str, list]:
+    """Each named detector's detections of ``color`` in ``img`` (a frame with one marker of colour ``marker``:
+    :func:`_floor_with_a_red_marker`, :func:`_veiled_patch_frame`), after asserting that each finds that marker
+    as a colour blob and nothing else of its colour."""
     out = {}
     for name, det in detectors.items():
         found = det.detect(img)
-        assert [(d.color, d.source) for d in found if d.color == "red"] == [("red", "blob")], (name, found)
+        assert [(d.color, d.source) for d in found if d.color == marker] == [(marker, "blob")], (name, found)
         out[name] = [d for d in found if d.color == color]
     return out
 
@@ -1133,8 +1134,8 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
         with_it.params.frame_surround, veiled=dataclasses.replace(vp, min_absorbed_dn=-255.0))))
     for green in ("paint", "ghost", "nothing"):
         img = _veiled_green_frame(green=green)
-        greens = _found_beside_the_red_marker(img, {"with": with_it, "without": without,
-                                                    "no_absorption": no_absorption}, color="green")
+        greens = _found_beside_the_marker(img, {"with": with_it, "without": without,
+                                                "no_absorption": no_absorption}, color="green", marker="red")
         assert greens["without"] == [], greens
         if green == "paint":
             (d,) = greens["with"]
@@ -1150,65 +1151,79 @@ def test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not():
 
 def _without_item_26(**changes):
     """The default detector with item 26's changes to the veiled search (VeiledPaintParams) undone, or with only
-    ``changes`` made to the default's: red not searched, no corner test, no second search box."""
+    ``changes`` made to the default's: red and yellow not searched, no corner test, no second search box."""
     import dataclasses
 
     from vision.detector import DetectorParams, MarkerDetector
     fp = DetectorParams().frame_surround
-    undo = changes or dict(colors=("blue", "green"), max_corner_amplitude=math.inf, widen_to_rescued=False)
+    undo = changes or dict(colors=("blue", "green"), max_corner_amplitude=math.inf, widen_to_rescued=False,
+                           elliptical_outline_colors=())
     return MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
         fp, veiled=dataclasses.replace(fp.veiled, **undo))))
 
 
-def _veiled_red_frame(*, red: str) -> np.ndarray:
+def _veiled_patch_frame(*, paint: tuple[float, float, float], shape: str) -> np.ndarray:
     """A gray floor (linear albedo 0.22) with a blue marker (0.04 / 0.10 / 0.35; a ground disc of 26 px seen at 49
-    degrees) at (70, 170) and at (210, 110) red paint (0.45 / 0.04 / 0.04) as a ``"disc"`` (24 px at 49 degrees),
-    a ``"parallelogram"`` (54 x 54 px sheared by 0.4 and turned by 0.4 rad: semi-axes 38.8 and 26.0 px, corner
-    amplitude 0.14) or ``"nothing"``, under :func:`_veiled_green_frame`'s veil and lobe; 1 level of noise."""
+    degrees) at (70, 170) and at (210, 110) ``paint`` (linear albedo) as a ``"disc"`` (24 px at 49 degrees), a
+    ``"parallelogram"`` (54 x 54 px sheared by 0.4 and turned by 0.4 rad: semi-axes 38.8 and 26.0 px, corner
+    amplitude 0.14), a ``"star"`` (the disc's radius 1 + 0.2 sin 7 theta: no ellipse) or ``"nothing"``, under
+    :func:`_veiled_green_frame`'s veil and lobe; 1 level of noise."""
     import cv2
 
     yy, xx = np.mgrid[0:240, 0:320].astype(np.float64)
     albedo = np.full((240, 320, 3), 0.22)
     albedo[(xx - 70) ** 2 + ((yy - 170) / 0.75) ** 2 <= 26.0 ** 2] = (0.04, 0.10, 0.35)
-    if red == "disc":
-        albedo[(xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 24.0 ** 2] = (0.45, 0.04, 0.04)
-    elif red == "parallelogram":
+    radius = np.hypot(xx - 210, (yy - 110) / 0.75)
+    if shape == "disc":
+        albedo[radius <= 24.0] = paint
+    elif shape == "star":
+        albedo[radius <= 24.0 * (1.0 + 0.2 * np.sin(7.0 * np.arctan2((yy - 110) / 0.75, xx - 210)))] = paint
+    elif shape == "parallelogram":
         corners = np.array([[-27.0, -27.0], [27.0, -27.0], [27.0, 27.0], [-27.0, 27.0]])
         corners[:, 0] += 0.4 * corners[:, 1]
         c, s = math.cos(0.4), math.sin(0.4)
         corners = np.rint(corners @ np.array([[c, s], [-s, c]]) + (210.0, 110.0)).astype(np.int32)
-        albedo[cv2.fillPoly(np.zeros(xx.shape, np.uint8), [corners], 1) > 0] = (0.45, 0.04, 0.04)
+        albedo[cv2.fillPoly(np.zeros(xx.shape, np.uint8), [corners], 1) > 0] = paint
     veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
     return _srgb8_with_noise(albedo + veil[..., None])
 
 
-def test_veiled_red_paint_is_found_and_a_veiled_box_of_its_hue_is_not():
-    """Item 26: the veiled search takes red too.  Red paint under a frame-wide veil on the slope of a glare lobe is
-    found beside the blue marker, within 0.15 of its radius (measured 3.0 px off, toward the lobe's far side, as
-    the green paint of test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not); not without
-    red in VeiledPaintParams.colors.  A parallelogram of the same paint, large enough for the corner test
-    (semi-minor 20 px or more), is kept out by its corners, and found without the test."""
-    from vision.detector import MarkerDetector
-    default, no_red = MarkerDetector(), _without_item_26(colors=("blue", "green"))
-    no_corners = _without_item_26(max_corner_amplitude=math.inf)
-    for red in ("disc", "parallelogram", "nothing"):
-        img = _veiled_red_frame(red=red)
-        reds = {}
-        for name, det in (("default", default), ("no_red", no_red), ("no_corners", no_corners)):
-            found = det.detect(img)
-            assert [(d.color, d.source) for d in found if d.color == "blue"] == [("blue", "blob")], (name, found)
-            reds[name] = [d for d in found if d.color == "red"]
-        assert reds["no_red"] == [], reds
-        if red == "disc":
-            (d,) = reds["default"]
+RED_PAINT = (0.45, 0.04, 0.04)       # linear albedo, as _floor_with_a_red_marker's
+YELLOW_PAINT = (0.55, 0.45, 0.04)
+
+
+@pytest.mark.parametrize("color, paint, kept_out, lifted", [
+    ("red", RED_PAINT, "parallelogram", dict(max_corner_amplitude=math.inf)),   # by its corners; measured found
+                                                                                # at (203.8, 111.9) without the test
+    ("yellow", YELLOW_PAINT, "star", dict(elliptical_outline_colors=())),       # by its outline; (207.3, 111.0)
+])
+def test_veiled_red_and_yellow_paint_is_found_and_a_patch_of_it_that_is_no_disc_is_not(color, paint, kept_out,
+                                                                                        lifted):
+    """Item 26: the veiled search takes red and yellow too.  Their paint under a frame-wide veil on the slope of a
+    glare lobe is found beside the blue marker as a disc, within 0.15 of its radius (measured 3.0 and 2.9 px off,
+    toward the lobe's far side, as the green paint of
+    test_veiled_paint_is_found_where_it_absorbs_and_a_ghost_of_its_hue_is_not); not without the colour in
+    VeiledPaintParams.colors.  A patch of the same paint that is no disc is kept out: for red a parallelogram
+    large enough for the corner test (semi-minor 20 px or more), for yellow, whose blobs must have an elliptical
+    outline (khaki grass at an approach frame's horizon passes the other tests), a seven-lobed star; each found
+    without its test."""
+    from vision.detector import COLORS, MarkerDetector
+    detectors = {"default": MarkerDetector(), "lifted": _without_item_26(**lifted),
+                 "without": _without_item_26(colors=tuple(c for c in COLORS if c != color))}
+    for shape in ("disc", kept_out, "nothing"):
+        found = _found_beside_the_marker(_veiled_patch_frame(paint=paint, shape=shape), detectors, color=color,
+                                         marker="blue")
+        assert found["without"] == [], found
+        if shape == "disc":
+            (d,) = found["default"]
             assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 0.15 * 24.0, d
-            assert reds["no_corners"] == reds["default"]
-        elif red == "parallelogram":
-            assert reds["default"] == [], reds
-            (d,) = reds["no_corners"]                  # measured at (203.8, 111.9), semi-major 41.8 px
+            assert found["lifted"] == found["default"]
+        elif shape == kept_out:
+            assert found["default"] == [], found
+            (d,) = found["lifted"]
             assert d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 10.0, d
         else:
-            assert reds["default"] == reds["no_corners"] == [], reds
+            assert found["default"] == found["lifted"] == [], found
 
 
 def test_veiled_search_around_the_markers_the_first_search_rescued_adds_markers_under_glare():
@@ -1231,8 +1246,9 @@ def test_veiled_search_around_the_markers_the_first_search_rescued_adds_markers_
             false[name] += s.n_false_positives
         added += [(d, next(t for t in p.markers if t.color == d.color))
                   for d in dets["default"] if d not in dets["one_box"]]
-    # measured: 133 against 129 markers (2 red, 2 green), no false detection; centres 0.04-0.29 semi-majors off
-    assert found["default"] >= found["one_box"] + 3 and found["one_box"] == found["before"], found
+    # measured: 134 against 130 with one box (2 red, 2 green) and 129 before item 26 (the one more a yellow marker),
+    # no false detection; centres 0.04-0.29 semi-majors off
+    assert found["default"] >= found["one_box"] + 3 and found["one_box"] >= found["before"], found
     assert false["default"] == false["one_box"] == 0, false
     assert added and all(d.source == "frame_surround" for d, _ in added), added
     errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
@@ -1845,8 +1861,8 @@ def test_paint_between_two_colour_ranges_is_classified_by_its_difference_from_it
                                    _tinted(min_absorbed_dn=-255.0, frame_surround=False))
     for patch in ("blue", "light", "nothing"):
         img = _under_a_red_ghost(patch=patch)
-        blues = _found_beside_the_red_marker(img, {"default": default, "off": off, "no_absorption": no_absorption},
-                                             color="blue")
+        blues = _found_beside_the_marker(img, {"default": default, "off": off, "no_absorption": no_absorption},
+                                         color="blue", marker="red")
         assert blues["off"] == [], blues
         if patch == "nothing":
             assert blues["default"] == blues["no_absorption"] == [], blues

@@ -666,17 +666,25 @@ class VeiledPaintParams:
     Limits read off the generator's paper and approach sets 0-4 (the bench's), the size bound off the sets 5-25;
     sets 26-29 held out (vision/README.md, Detector item 18).
 
-    Item 26 (thirty-third session): red is searched too; a blob of ``corner_min_semi_minor_px`` or more must have
+    Item 26 (thirty-third session): red and yellow are searched too (yellow's blobs with an elliptical outline
+    only, ``elliptical_outline_colors``, and not over a whole frame, ``not_over_whole_frame``); a blob of
+    ``corner_min_semi_minor_px`` or more must have
     no corners (:func:`outline_corner_amplitude`: an occluder box of the hue); and where the first search rescued
     markers and colours are still missing, this search runs once more in the box around all of them
     (``widen_to_rescued``; the layout puts the missing markers around the rescued ones too).
     """
 
     enabled: bool = True
-    colors: tuple[str, ...] = ("blue", "green", "red")   # the colours it applies to (any of COLORS): red since
-                                    # item 26 (paper and approach sets 0-47: 77 red markers found, no false
-                                    # detection added, with the corner test below); yellow's blobs here take in
-                                    # the khaki grass at an approach frame's horizon (22 false detections, 80 found)
+    colors: tuple[str, ...] = COLORS    # the colours it applies to (any of COLORS): blue and green (item 18), red and
+                                    # yellow since item 26
+    elliptical_outline_colors: tuple[str, ...] = ("yellow",)   # of these, a blob's outline must be an ellipse
+                                    # (FrameSurroundParams.elliptical_outline): yellow's blobs take in the khaki
+                                    # grass at an approach frame's horizon (sets 0-41 without the test: 22 false
+                                    # detections added; with it none, 49 markers found) ...
+    not_over_whole_frame: tuple[str, ...] = ("yellow",)    # ... and these are not looked for where nothing was
+                                    # found and the whole frame is searched (FrameSurroundParams.
+                                    # whole_frame_if_none_found): there a patch of that grass passed as an ellipse
+                                    # (160 marker-free images: one false detection; 16 yellow markers not found)
     ring_px: int = 5                # px, range 1-16: the ring the blob is compared with
     min_local_chroma_k: float = 1.0     # chroma of d_loc at least this many times the pixel threshold (range 0-10)
     min_own_excess_dn: float = 8.0      # 8-bit levels (range 0-255): the blob's median sRGB chroma above the ring's ...
@@ -2498,12 +2506,17 @@ class MarkerDetector:
         vp = fp.veiled
         largest_a = max((o.radius_px for o in found), default=math.inf)
 
-        def veiled_paint(rng_: ColorRange):
-            """The mass of :func:`best_blob` for a blob of paint of ``rng_``'s hue under added light
+        def veiled_paint(color: str):
+            """The mass of :func:`best_blob` for a blob of ``color``'s paint under added light
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
+            rng_ = self.thresholds.blob[color]
+
             def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
                 _, _, a, b, _ = ell
                 if a > vp.max_size_ratio * largest_a:
+                    return None
+                if color in vp.elliptical_outline_colors and not elliptical_outline(
+                        _outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline):
                     return None
                 if b >= vp.corner_min_semi_minor_px and outline_corner_amplitude(
                         _outer_contour(blob), ellipse=ell, origin=(0, 0)) > vp.max_corner_amplitude:
@@ -2534,11 +2547,12 @@ class MarkerDetector:
             return mass
 
         pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
-        searches = [] if veiled_only else [(colors, lambda rng_: stands_out, False)]
+        searches = [] if veiled_only else [(colors, lambda color: stands_out, False)]
         if vp.enabled:
             searches.append((vp.colors, veiled_paint, True))
         for wanted, mass_of, veiled in searches:
-            todo = [c for c in colors if c in wanted and not any(o.color == c for o in out)]
+            todo = [c for c in colors if c in wanted and not any(o.color == c for o in out)
+                    and not (veiled and none_found and c in vp.not_over_whole_frame)]
             if veiled and todo:
                 # the pixels that failed the sign test join those that passed it (their hues computed once)
                 signed = np.zeros((h, w), np.uint8)
@@ -2547,8 +2561,7 @@ class MarkerDetector:
                                      exclude=signed)
                 pixels = tuple(np.concatenate(pair) for pair in zip(pixels, rest))
             for color in todo:
-                rng_ = self.thresholds.blob[color]
-                best = best_blob(_paint_mask((h, w), pixels, rng_), mass=mass_of(rng_),
+                best = best_blob(_paint_mask((h, w), pixels, self.thresholds.blob[color]), mass=mass_of(color),
                                  others=found + out if veiled else found)
                 if best is None:
                     continue
