@@ -1067,7 +1067,7 @@ def test_veiled_paint_search_adds_markers_under_glare_and_flare_on_them():
     assert any(d.color == "red" for d, _ in added), added
     errors = [math.hypot(d.u_px - t.u_px, d.v_px - t.v_px) / t.semi_major_px for d, t in added]
     # measured: 79 against 67 of the 96 markers, 2 false detections either way, centres 0.01-0.14 semi-majors off
-    # but one green marker's, 0.43 (a glare streak over part of it; found in the second search box)
+    # but one green marker's, 0.43 (found in item 26's second search box)
     assert found["with"] >= found["without"] + 8, found
     assert false["with"] <= false["without"], false
     assert sorted(errors)[-2] < 0.2 and max(errors) < 0.5, errors
@@ -1157,7 +1157,7 @@ def _without_item_26(**changes):
     from vision.detector import DetectorParams, MarkerDetector
     fp = DetectorParams().frame_surround
     undo = changes or dict(colors=("blue", "green"), max_corner_amplitude=math.inf, widen_to_rescued=False,
-                           elliptical_outline_colors=())
+                           elliptical_outline_colors=(), not_over_whole_frame=())
     return MarkerDetector(params=dataclasses.replace(DetectorParams(), frame_surround=dataclasses.replace(
         fp, veiled=dataclasses.replace(fp.veiled, **undo))))
 
@@ -1189,7 +1189,7 @@ def _veiled_patch_frame(*, paint: tuple[float, float, float], shape: str) -> np.
 
 
 RED_PAINT = (0.45, 0.04, 0.04)       # linear albedo, as _floor_with_a_red_marker's
-YELLOW_PAINT = (0.55, 0.45, 0.04)
+YELLOW_PAINT = (0.55, 0.45, 0.04)    # linear albedo of a test paint: absorbs blue
 
 
 @pytest.mark.parametrize("color, paint, kept_out, lifted", [

@@ -668,10 +668,10 @@ class VeiledPaintParams:
 
     Item 26 (thirty-third session): red and yellow are searched too (yellow's blobs with an elliptical outline
     only, ``elliptical_outline_colors``, and not over a whole frame, ``not_over_whole_frame``); a blob of
-    ``corner_min_semi_minor_px`` or more must have
-    no corners (:func:`outline_corner_amplitude`: an occluder box of the hue); and where the first search rescued
-    markers and colours are still missing, this search runs once more in the box around all of them
-    (``widen_to_rescued``; the layout puts the missing markers around the rescued ones too).
+    ``corner_min_semi_minor_px`` or more must have no corners (:func:`outline_corner_amplitude`: an occluder box of
+    the hue); and where the first search rescued markers and colours are still missing, this search runs once
+    more in the box around all of them (``widen_to_rescued``; the layout puts the missing markers around the
+    rescued ones too).
     """
 
     enabled: bool = True
@@ -703,7 +703,8 @@ class VeiledPaintParams:
                                     # frame where the ellipse is a circle by 1 / b (thinner blobs' amplitudes are
                                     # their raggedness)
     widen_to_rescued: bool = True       # where the first search rescued markers and colours of ``colors`` are
-                                    # still missing, this search once more around all of them (item 26)
+                                    # still missing, this search once more in the box around all of them where
+                                    # that box differs (item 26)
 
 
 @dataclass(frozen=True)
@@ -2571,8 +2572,10 @@ class MarkerDetector:
                 out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a),
                                            score=fp.score, t_s=t_s, source="frame_surround"))
         # Item 26: the layout puts the markers still missing around those this search found too; where that box
-        # is larger, the veiled search looks there once more (the box's d is its own: its median surround is
-        # taken over the box, so the first search's results stay as they were)
+        # differs, the veiled search looks there once more (the box's d is its own: its median surround is taken
+        # over the box, so the first search's results stay as they were).  Around markers found the box is the
+        # larger; where nothing was found and the whole frame was searched it is the box around those rescued,
+        # searched as any box around markers found (not for elliptical outlines only)
         rest = tuple(c for c in colors if c in vp.colors and not any(o.color == c for o in out))
         if (vp.enabled and vp.widen_to_rescued and not veiled_only and out and rest
                 and _surround_box(found + out, reach_radii=fp.reach_radii, side=side, size=(FW, FH))
