@@ -2441,8 +2441,8 @@ class MarkerDetector:
 
         def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection]) -> tuple | None:
             """The blob (x, y, 0/1 pixels, centre (u, v), semi-major) of ``mask`` (the box's pixels) that passes the
-            shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, ellipse)``
-            (None: it does not stand out)."""
+            shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, ellipse,
+            outline)`` (its outer contour, found once for every test; None: it does not stand out)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
                 return None
@@ -2465,7 +2465,8 @@ class MarkerDetector:
                 if (a < fp.min_semi_major_px or not (fp.fill_lo <= area / (math.pi * a * b) <= bp.fill_hi)
                         or b / a < bp.min_axis_ratio):
                     continue
-                if b >= bp.min_rect_minor_px and _rect_fill(_outer_contour(blob), area) > bp.max_rect_like:
+                outline = _outer_contour(blob)
+                if b >= bp.min_rect_minor_px and _rect_fill(outline, area) > bp.max_rect_like:
                     continue
                 u, v = ex + bx + 0.5, ey + by + 0.5                   # the box's pixels
                 if any(math.hypot(u + bx0 - o.u_px, v + by0 - o.v_px) <= o.radius_px for o in others):
@@ -2475,24 +2476,24 @@ class MarkerDetector:
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
                     continue
-                if none_found and not elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0),
-                                                         area_px=area, limits=fp.elliptical_outline):
+                if none_found and not elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area,
+                                                         limits=fp.elliptical_outline):
                     continue
-                blob_mass = mass(blob, bx, by, area, ell)
+                blob_mass = mass(blob, bx, by, area, ell, outline)
                 if blob_mass is not None and blob_mass > best_mass:
                     best, best_mass = (bx, by, blob, (u, v), a), blob_mass
             return best
 
         def ratio_passes(value: float, ring_value: float, *, ratio: float, elliptical_ratio: float,
-                         blob: np.ndarray, area: int, ell: tuple) -> bool:
+                         outline: np.ndarray, area: int, ell: tuple) -> bool:
             """``value`` at least ``ratio`` times ``ring_value``, or ``elliptical_ratio`` times it where the blob's
             outline is an ellipse (FrameSurroundParams.elliptical_*: not a tinted region's ragged edge)."""
             return value >= ratio * ring_value or (
                 value >= elliptical_ratio * ring_value
-                and elliptical_outline(_outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area,
-                                       limits=fp.elliptical_outline))
+                and elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline))
 
-        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
+        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple,
+                       outline: np.ndarray) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
             (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
             c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
@@ -2500,7 +2501,7 @@ class MarkerDetector:
             if c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr:
                 return None
             if not ratio_passes(c_in, c_ring, ratio=fp.min_ring_ratio, elliptical_ratio=fp.elliptical_min_ring_ratio,
-                                blob=blob, area=area, ell=ell):
+                                outline=outline, area=area, ell=ell):
                 return None
             return c_in * area
 
@@ -2512,15 +2513,15 @@ class MarkerDetector:
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
             rng_ = self.thresholds.blob[color]
 
-            def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple) -> float | None:
+            def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple, outline: np.ndarray) -> float | None:
                 _, _, a, b, _ = ell
                 if a > vp.max_size_ratio * largest_a:
                     return None
                 if color in vp.elliptical_outline_colors and not elliptical_outline(
-                        _outer_contour(blob), ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline):
+                        outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline):
                     return None
                 if b >= vp.corner_min_semi_minor_px and outline_corner_amplitude(
-                        _outer_contour(blob), ellipse=ell, origin=(0, 0)) > vp.max_corner_amplitude:
+                        outline, ellipse=ell, origin=(0, 0)) > vp.max_corner_amplitude:
                     return None
                 (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=vp.ring_px, w=w, h=h)
                 if not cv2.countNonZero(ring):
@@ -2538,7 +2539,7 @@ class MarkerDetector:
                         or own_in - quantile_dn(own, 0.75, mask=ring) < vp.min_own_over_ring_q75_dn):
                     return None
                 if not ratio_passes(own_in, own_ring, ratio=vp.min_own_ratio,
-                                    elliptical_ratio=vp.elliptical_min_own_ratio, blob=blob, area=area, ell=ell):
+                                    elliptical_ratio=vp.elliptical_min_own_ratio, outline=outline, area=area, ell=ell):
                     return None
                 d_loc, _ = _ring_medians(lin[Y0:Y1, X0:X1], inner=inner, ring=ring)
                 chroma_loc = float(d_loc.max() - d_loc.min())
