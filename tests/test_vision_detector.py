@@ -813,6 +813,27 @@ def test_fringe_complement_pairs_must_name_two_colours():
             MarkerDetector(params=dataclasses.replace(DetectorParams(), fringe=FringeParams(complement_pairs=pairs)))
 
 
+@pytest.mark.parametrize("field", ["low_contrast.colors", "lift_test_colors", "veiled.colors",
+                                   "veiled.elliptical_outline_colors", "veiled.not_over_whole_frame"])
+def test_a_colour_rule_naming_no_marker_colour_is_refused_with_the_colours_to_give(field):
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    R, p = dataclasses.replace, DetectorParams()
+    owner, name = field.split(".") if "." in field else ("blob", field)
+    bad = ("blue", "purple")
+    if owner == "low_contrast":
+        params = R(p, blob=R(p.blob, low_contrast=R(p.blob.low_contrast, colors=bad)))
+    elif owner == "veiled":
+        fs = p.frame_surround
+        params = R(p, frame_surround=R(fs, veiled=R(fs.veiled, **{name: bad})))
+    else:
+        params = R(p, blob=R(p.blob, **{name: bad}))
+    with pytest.raises(ValueError, match=rf"{name} \('blue', 'purple'\): 'purple' is not a marker colour; give "
+                                         r"colours of yellow, blue, green, red"):
+        MarkerDetector(params=params)
+    MarkerDetector(params=p)        # the defaults name colours of COLORS only
+
 def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
     """A gray floor with a red paint disc of 14 px at (320, 240) whose right part (x >= 322) a desaturated
     reddish box (150, 95, 100 DN, 38 x 38 px) hides; the box's chroma passes red's floor too."""

@@ -1773,6 +1773,15 @@ def _check_color_pairs(pairs: tuple[tuple[str, str], ...], *, name: str, meaning
             raise ValueError(f"{name} {pair!r}: give {meaning}, two different colours of {', '.join(COLORS)}")
 
 
+def _check_colors(colors: tuple[str, ...], *, name: str) -> None:
+    """Raise a ValueError naming ``name`` unless each of ``colors`` is a colour of COLORS (an unknown name would
+    otherwise be ignored silently: the rule it belongs to would apply to no colour)."""
+    unknown = [c for c in colors if c not in COLORS]
+    if unknown:
+        raise ValueError(f"{name} {tuple(colors)!r}: {', '.join(map(repr, unknown))} is not a marker colour; give "
+                         f"colours of {', '.join(COLORS)}")
+
+
 class MarkerDetector:
     """The blob pipeline with its loaded thresholds (immutable after construction)."""
 
@@ -1784,6 +1793,13 @@ class MarkerDetector:
             raise ValueError(f"BlobParams.channel_order_pair {pair!r}: give two of {', '.join(PAINT_CHANNEL)}, or ()")
         _check_color_pairs(self.params.fringe.complement_pairs, name="FringeParams.complement_pairs",
                            meaning="(detection, fringe)")
+        bp, vp = self.params.blob, self.params.frame_surround.veiled
+        for colors, name in ((bp.low_contrast.colors, "LowContrastParams.colors"),
+                             (bp.lift_test_colors, "BlobParams.lift_test_colors"),
+                             (vp.colors, "VeiledPaintParams.colors"),
+                             (vp.elliptical_outline_colors, "VeiledPaintParams.elliptical_outline_colors"),
+                             (vp.not_over_whole_frame, "VeiledPaintParams.not_over_whole_frame")):
+            _check_colors(colors, name=name)
         tp = self.params.tinted
         if tp.enabled:
             if set(self.thresholds.difference) != set(COLORS):
