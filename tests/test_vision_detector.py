@@ -1913,20 +1913,30 @@ def test_green_paint_read_yellow_under_red_light_is_relabelled_green():
         assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0, d
 
 
-def test_green_paint_read_yellow_that_fails_yellow_s_tests_is_found_by_its_difference():
-    """Under a stronger pink ghost (+0.3 x (1, 0.3, 0.3)) green paint still reads yellow, but its ring, lit by the
-    same ghost, is as chromatic as it is: no yellow blob passes the ring contrast, so there is nothing to relabel.
-    With green not found yet, the blobs of yellow's hue range are classified by their difference from their ring
-    (TintedPaintParams.read_as_search): green's, a "tinted" green at the disc's centre.  Yellow paint under the
-    same ghost stays one yellow detection, and the ghost alone gives nothing."""
-    default, off = _tinted(), _tinted(read_as_search=False)
+@pytest.mark.parametrize("ghost_rgb, ghost_level, rule", [((1.0, 0.3, 0.3), 0.3, "read_as_search"),
+                                                         ((1.0, 0.15, 0.08), 0.7, "read_as_past")],
+                         ids=["pink_ghost_reads_yellow", "strong_red_ghost_reads_orange"])
+def test_green_paint_that_no_green_blob_holds_under_coloured_light_is_found_by_its_difference(ghost_rgb, ghost_level,
+                                                                                               rule):
+    """Green paint under a coloured flare ghost that no green or yellow blob passes as, found by its difference from
+    its ring (the ghost cancels there): green's, a "tinted" green at the disc's centre, and without ``rule``
+    nothing.  Yellow paint under the same ghost stays one yellow detection, and the ghost alone gives nothing.
+
+    - ``read_as_search``: under a pink ghost (+0.3 x (1, 0.3, 0.3)) green paint reads yellow, but its ring, lit by
+      the same ghost, is as chromatic as it is: no yellow blob passes the ring contrast and there is nothing to
+      relabel.  With green not found yet, the blobs of yellow's hue range are classified by their difference.
+    - ``read_as_past``: under a strong red ghost (+0.7 x (1, 0.15, 0.08), the generator's ghost colour) green paint
+      reads orange, its pixel hue (24 on the 0-255 scale) between red's range and yellow's, a gap that borders
+      neither green nor blue.  Yellow borders it, and green paint reads yellow under red light (the pair ("yellow",
+      "green")), so the blob may pass as green too."""
+    default, off = _tinted(), _tinted(**{rule: False})
     for patch in ("green", "yellow", "nothing"):
-        img = _under_a_red_ghost(patch=patch, ghost_rgb=(1.0, 0.3, 0.3), ghost_level=0.3)
+        img = _under_a_red_ghost(patch=patch, ghost_rgb=ghost_rgb, ghost_level=ghost_level)
         found = {name: [d for d in det.detect(img) if d.color != "red"] for name, det in (("default", default),
                                                                                            ("off", off))}
         if patch == "green":
             assert found["off"] == [], found
-            (d,) = found["default"]                      # measured at (210.5, 110.5), radius 20.0
+            (d,) = found["default"]                      # measured at (210.5, 110.5), radius 20.0 / 21.0
             assert (d.color, d.source) == ("green", "tinted"), d
             assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 1.0 and abs(d.radius_px - 20.0) < 2.0, d
         elif patch == "yellow":

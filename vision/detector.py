@@ -825,9 +825,10 @@ class TintedPaintParams:
     - **between the ranges**, for the colours not found in the frame yet: the pixels whose hue lies in no
       colour's range and whose chroma reaches the lowest of the colours' calibrated floors form blobs; a blob
       whose d lies in exactly one colour's difference range, one of those colours, whose range borders the gap
-      most of the blob's pixels lie in, passes as that colour (a "tinted" detection) where it has the
-      shape of a marker (BlobParams' fill and axis-ratio limits, a semi-major of ``min_semi_major_px`` up to
-      ``max_size_ratio`` times the largest detection in the frame, uncut by the frame), an elliptical outline
+      most of the blob's pixels lie in (or, ``read_as_past``, the paint of a ``relabel_pairs`` pair whose first
+      colour's range does), passes as that colour (a "tinted" detection) where it has the shape of a marker
+      (BlobParams' fill and axis-ratio limits, a semi-major of ``min_semi_major_px`` up to ``max_size_ratio``
+      times the largest detection in the frame, uncut by the frame), an elliptical outline
       (``outline``: a tinted region's edge is ragged), a d of chroma ``min_relative_chroma`` of the ring's
       brightest channel, and absorbs (median min(R, G, B) ``min_absorbed_dn`` below the ring's: light over the
       ground only lifts it);
@@ -855,6 +856,11 @@ class TintedPaintParams:
     relabel_pairs: tuple[tuple[str, str], ...] = (("yellow", "green"),)   # (read as, paint), colours of COLORS
     read_as_search: bool = True     # and, for a pair whose paint is not found yet, the blobs of the first colour's
                                     # hue range, as between the ranges, for the second colour alone
+    read_as_past: bool = True       # a blob between the ranges may pass as the paint of a pair too where the
+                                    # pair's first colour borders its gap: green paint under red light reads
+                                    # yellow, under more of it orange, between red's range and yellow's (Detector
+                                    # item 27; generator sets 0-47: 2 green markers found, 0.3-0.4 px off, nothing
+                                    # else changed)
 
 
 @dataclass(frozen=True)
@@ -2301,8 +2307,15 @@ class MarkerDetector:
         chroma_ok = _at_least(sat, min(r.sat_min for r in ranges.values()))
         # (mask, the colours a blob of it may pass as, given its pixels' hues): the gaps between the ranges, and
         # (read_as_search) the ranges of the colours that a wanted colour's paint under coloured light reads as
-        searches = [(cv2.bitwise_and(cv2.LUT(hue, gap_lut), chroma_ok),
-                     lambda hues: neighbours[int(np.argmax(np.bincount(gap_index[hues] + 1)[1:]))])]
+        def gap_colors(hues: np.ndarray) -> tuple[str, ...]:
+            """The colours a blob between the ranges may pass as: the two whose ranges border the gap most of its
+            pixels (``hues``) lie in, and (read_as_past) the paints that read as one of those."""
+            pair = neighbours[int(np.argmax(np.bincount(gap_index[hues] + 1)[1:]))]
+            if not tp.read_as_past:
+                return pair
+            return pair + tuple(paint for read_as, paint in tp.relabel_pairs if read_as in pair and paint not in pair)
+
+        searches = [(cv2.bitwise_and(cv2.LUT(hue, gap_lut), chroma_ok), gap_colors)]
         if tp.read_as_search:
             for read_as, paint in tp.relabel_pairs:
                 if paint in colors:
