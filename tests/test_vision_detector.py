@@ -829,10 +829,11 @@ def test_a_colour_rule_naming_no_marker_colour_is_refused_with_the_colours_to_gi
         params = R(p, frame_surround=R(fs, veiled=R(fs.veiled, **{name: bad})))
     else:
         params = R(p, blob=R(p.blob, **{name: bad}))
-    with pytest.raises(ValueError, match=rf"{name} \('blue', 'purple'\): 'purple' is not a marker colour; give "
-                                         r"colours of yellow, blue, green, red"):
+    with pytest.raises(ValueError, match=rf"{name} \('blue', 'purple'\): no marker colour: 'purple'; give colours "
+                                         r"of yellow, blue, green, red"):
         MarkerDetector(params=params)
     MarkerDetector(params=p)        # the defaults name colours of COLORS only
+
 
 def _red_marker_behind_a_reddish_box(*, seed: int) -> np.ndarray:
     """A gray floor with a red paint disc of 14 px at (320, 240) whose right part (x >= 322) a desaturated

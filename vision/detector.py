@@ -1784,7 +1784,7 @@ def _check_colors(colors: tuple[str, ...], *, name: str) -> None:
     otherwise be ignored silently: the rule it belongs to would apply to no colour)."""
     unknown = [c for c in colors if c not in COLORS]
     if unknown:
-        raise ValueError(f"{name} {tuple(colors)!r}: {', '.join(map(repr, unknown))} is not a marker colour; give "
+        raise ValueError(f"{name} {tuple(colors)!r}: no marker colour: {', '.join(map(repr, unknown))}; give "
                          f"colours of {', '.join(COLORS)}")
 
 
@@ -2305,8 +2305,6 @@ class MarkerDetector:
         ranges = self.thresholds.blob
         gap_lut, gap_index, neighbours = _hue_gaps(tuple(sorted(ranges.items())))
         chroma_ok = _at_least(sat, min(r.sat_min for r in ranges.values()))
-        # (mask, the colours a blob of it may pass as, given its pixels' hues): the gaps between the ranges, and
-        # (read_as_search) the ranges of the colours that a wanted colour's paint under coloured light reads as
         def gap_colors(hues: np.ndarray) -> tuple[str, ...]:
             """The colours a blob between the ranges may pass as: the two whose ranges border the gap most of its
             pixels (``hues``) lie in, and (read_as_past) the paints that read as one of those."""
@@ -2315,6 +2313,8 @@ class MarkerDetector:
                 return pair
             return pair + tuple(paint for read_as, paint in tp.relabel_pairs if read_as in pair and paint not in pair)
 
+        # (mask, the colours a blob of it may pass as, given its pixels' hues): the gaps between the ranges, and
+        # (read_as_search) the ranges of the colours that a wanted colour's paint under coloured light reads as
         searches = [(cv2.bitwise_and(cv2.LUT(hue, gap_lut), chroma_ok), gap_colors)]
         if tp.read_as_search:
             for read_as, paint in tp.relabel_pairs:
