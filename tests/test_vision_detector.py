@@ -1843,6 +1843,34 @@ def test_cyan_clipped_blob_is_blue_where_a_green_marker_shows_green_paint_does_n
     assert [d.color for d in alone] == ["green"] and abs(alone[0].u_px - 220.5) < 1.0
 
 
+def test_a_second_blob_on_the_same_marker_does_not_witness_the_exposure():
+    """_relabelled_by_clipping relabels a blob that clips both paints' channels only where another detection of its
+    colour, on another marker, leaves the other paint's channel unclipped.  A blue blob clipping G and B ([60, 255,
+    255]) beside a second blue blob whose G is unclipped: 6 px from its centre, inside its 10 px semi-major (its
+    own rim), it stays blue; 40 px away (another blue marker), it is relabelled green."""
+    from vision.detector import BlobParams, MarkerDetection, _relabelled_by_clipping
+
+    img = np.full((100, 120, 3), 128, np.uint8)
+    yy, xx = np.mgrid[0:100, 0:120]
+    img[(xx - 40) ** 2 + (yy - 50) ** 2 <= 10 ** 2] = (60, 255, 255)
+    for witness_u in (40.0, 80.0):
+        img_w = img.copy()
+        rim = (xx - witness_u) ** 2 + (yy - 56) ** 2 <= 4 ** 2
+        img_w[rim] = (60, 150, 250)                      # the witness: G unclipped
+        clipped = MarkerDetection(color="blue", u_px=40.0, v_px=50.0, radius_px=10.0, score=0.9)
+        witness = MarkerDetection(color="blue", u_px=witness_u, v_px=56.0, radius_px=4.0, score=0.5)
+        disc = ((xx - 40) ** 2 + (yy - 50) ** 2 <= 10 ** 2) & ~rim
+        x_w = int(witness_u) - 4
+        blobs = {id(clipped): (30, 40, disc[40:61, 30:51].astype(np.uint8)),
+                 id(witness): (x_w, 52, rim[52:61, x_w:x_w + 9].astype(np.uint8))}
+        counted = []
+        out = _relabelled_by_clipping([clipped, witness], img=img_w, blobs=blobs, params=BlobParams(),
+                                      count=counted.append)
+        expected = "blue" if witness_u == 40.0 else "green"
+        assert [d.color for d in out] == [expected, "blue"], (witness_u, out)
+        assert counted == ([] if expected == "blue" else ["relabelled_clipped"]), counted
+
+
 def _under_a_red_ghost(*, patch: str, ghost_rgb=(1.0, 0.15, 0.08), ghost_level: float = 0.2) -> np.ndarray:
     """A gray floor (linear albedo 0.22) with a red marker at (80, 170) and, at (210, 110), a ground disc of 20 px
     seen at 49 degrees of ``"blue"`` paint (0.04 / 0.10 / 0.35), ``"green"`` paint (0.05 / 0.30 / 0.07),

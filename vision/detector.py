@@ -2836,12 +2836,16 @@ def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
 
         f_both(d) = #{pixels: I_c >= clip and I_o >= clip} / n,    f_o(w) = #{pixels: I_o >= clip} / n
         relabel d if  f_both(d) >= clipped_pair_min_frac  and  f_o(w) <= clipped_pair_witness_max_frac
-        for another detection w of colour c in the frame (as found, before any relabelling here)
+        for another detection w of colour c in the frame (as found, before any relabelling here) on another
+        marker: its centre farther from d's than the larger of their semi-majors
 
     A paint clips its own channel first; where a marker of colour c leaves the other paint's channel unclipped,
     c paint elsewhere in the frame does not clip it either, so a blob of c that clips both channels is o paint
     (over-exposed blue reads cyan, both G and B at 255, and falls in green's hue range).  Where no other
-    detection of c witnesses the exposure nothing changes: a lone cyan-clipped blob is either paint."""
+    detection of c witnesses the exposure nothing changes: a lone cyan-clipped blob is either paint.  A second
+    blob on the same marker (its unclipped rim, dropped later as an overlap) witnesses nothing: it is that paint
+    too (generator paper set 47 image 38, a blue marker read cyan and relabelled blue by its channel order, was
+    turned green again by a blob of its own rim 7 px from its centre)."""
     pair = params.channel_order_pair
     paired = [c for c in pair if sum(d.color == c for d in found) >= 2]   # a witness needs a second of its colour
     if params.clipped_pair_min_frac > 1.0 or not paired:
@@ -2859,6 +2863,7 @@ def _relabelled_by_clipping(found: list[MarkerDetection], *, img: np.ndarray,
     for d in found:
         if d.color in paired and frac[id(d)][0] >= params.clipped_pair_min_frac and any(
                 w is not d and w.color == d.color and frac[id(w)][1] <= params.clipped_pair_witness_max_frac
+                and math.hypot(w.u_px - d.u_px, w.v_px - d.v_px) > max(w.radius_px, d.radius_px)
                 for w in found):
             d = _relabelled(d, color=_pair_other(pair, d.color), blobs=blobs, count=count, why="relabelled_clipped")
         out.append(d)
