@@ -2305,13 +2305,15 @@ class MarkerDetector:
         ranges = self.thresholds.blob
         gap_lut, gap_index, neighbours = _hue_gaps(tuple(sorted(ranges.items())))
         chroma_ok = _at_least(sat, min(r.sat_min for r in ranges.values()))
+        # per gap, the colours a blob of it may pass as: the two whose ranges border it, and (read_as_past) the
+        # paints that read as one of those
+        gap_allowed = tuple(pair + tuple(paint for read_as, paint in tp.relabel_pairs
+                                         if tp.read_as_past and read_as in pair and paint not in pair)
+                            for pair in neighbours)
+
         def gap_colors(hues: np.ndarray) -> tuple[str, ...]:
-            """The colours a blob between the ranges may pass as: the two whose ranges border the gap most of its
-            pixels (``hues``) lie in, and (read_as_past) the paints that read as one of those."""
-            pair = neighbours[int(np.argmax(np.bincount(gap_index[hues] + 1)[1:]))]
-            if not tp.read_as_past:
-                return pair
-            return pair + tuple(paint for read_as, paint in tp.relabel_pairs if read_as in pair and paint not in pair)
+            """The colours a blob between the ranges may pass as, by the gap most of its pixels (``hues``) lie in."""
+            return gap_allowed[int(np.argmax(np.bincount(gap_index[hues] + 1)[1:]))]
 
         # (mask, the colours a blob of it may pass as, given its pixels' hues): the gaps between the ranges, and
         # (read_as_search) the ranges of the colours that a wanted colour's paint under coloured light reads as
@@ -2471,7 +2473,9 @@ class MarkerDetector:
         def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection]) -> tuple | None:
             """The blob (x, y, 0/1 pixels, centre (u, v), semi-major) of ``mask`` (the box's pixels) that passes the
             shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, ellipse,
-            outline)`` (its outer contour, found once for every test; None: it does not stand out)."""
+            outline, is_elliptical)`` (its outer contour, found once for every test, and whether that outline is an
+            ellipse by FrameSurroundParams.elliptical_outline, computed once where a test asks; None: it does not
+            stand out)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
                 return None
@@ -2505,24 +2509,24 @@ class MarkerDetector:
                                                      v_px=v + by0),
                         a=a, b=b, ang=ang, radius_px=None, a_size=a):
                     continue
-                if none_found and not elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area,
-                                                         limits=fp.elliptical_outline):
+                is_elliptical = cache(lambda outline=outline, ell=ell, area=area: elliptical_outline(
+                    outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline))
+                if none_found and not is_elliptical():
                     continue
-                blob_mass = mass(blob, bx, by, area, ell, outline)
+                blob_mass = mass(blob, bx, by, area, ell, outline, is_elliptical)
                 if blob_mass is not None and blob_mass > best_mass:
                     best, best_mass = (bx, by, blob, (u, v), a), blob_mass
             return best
 
         def ratio_passes(value: float, ring_value: float, *, ratio: float, elliptical_ratio: float,
-                         outline: np.ndarray, area: int, ell: tuple) -> bool:
+                         is_elliptical) -> bool:
             """``value`` at least ``ratio`` times ``ring_value``, or ``elliptical_ratio`` times it where the blob's
-            outline is an ellipse (FrameSurroundParams.elliptical_*: not a tinted region's ragged edge)."""
-            return value >= ratio * ring_value or (
-                value >= elliptical_ratio * ring_value
-                and elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline))
+            outline is an ellipse (``is_elliptical()``, FrameSurroundParams.elliptical_*: not a tinted region's ragged
+            edge)."""
+            return value >= ratio * ring_value or (value >= elliptical_ratio * ring_value and is_elliptical())
 
-        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple,
-                       outline: np.ndarray) -> float | None:
+        def stands_out(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple, outline: np.ndarray,
+                       is_elliptical) -> float | None:
             """The blob's chroma of d times its area where it stands out of its ring (FrameSurroundParams)."""
             (X0, Y0, X1, Y1), inner, _, ring = _blob_ring(blob, x=bx, y=by, ring_px=fp.ring_px, w=w, h=h)
             c_in = cv2.mean(chroma[Y0:Y1, X0:X1], mask=inner)[0]
@@ -2530,7 +2534,7 @@ class MarkerDetector:
             if c_in < fp.min_chroma_k * thr or c_in - c_ring < fp.min_ring_contrast_k * thr:
                 return None
             if not ratio_passes(c_in, c_ring, ratio=fp.min_ring_ratio, elliptical_ratio=fp.elliptical_min_ring_ratio,
-                                outline=outline, area=area, ell=ell):
+                                is_elliptical=is_elliptical):
                 return None
             return c_in * area
 
@@ -2542,12 +2546,12 @@ class MarkerDetector:
             (:class:`VeiledPaintParams`): its local chroma of d times its area, or None."""
             rng_ = self.thresholds.blob[color]
 
-            def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple, outline: np.ndarray) -> float | None:
+            def mass(blob: np.ndarray, bx: int, by: int, area: int, ell: tuple, outline: np.ndarray,
+                     is_elliptical) -> float | None:
                 _, _, a, b, _ = ell
                 if a > vp.max_size_ratio * largest_a:
                     return None
-                if color in vp.elliptical_outline_colors and not elliptical_outline(
-                        outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline):
+                if color in vp.elliptical_outline_colors and not is_elliptical():
                     return None
                 if b >= vp.corner_min_semi_minor_px and outline_corner_amplitude(
                         outline, ellipse=ell, origin=(0, 0)) > vp.max_corner_amplitude:
@@ -2568,7 +2572,7 @@ class MarkerDetector:
                         or own_in - quantile_dn(own, 0.75, mask=ring) < vp.min_own_over_ring_q75_dn):
                     return None
                 if not ratio_passes(own_in, own_ring, ratio=vp.min_own_ratio,
-                                    elliptical_ratio=vp.elliptical_min_own_ratio, outline=outline, area=area, ell=ell):
+                                    elliptical_ratio=vp.elliptical_min_own_ratio, is_elliptical=is_elliptical):
                     return None
                 d_loc, _ = _ring_medians(lin[Y0:Y1, X0:X1], inner=inner, ring=ring)
                 chroma_loc = float(d_loc.max() - d_loc.min())
