@@ -1674,6 +1674,37 @@ def test_large_blob_with_a_ragged_outline_and_no_corners_needs_fewer_noise_sigma
         assert sorted(round(d.u_px) for d in cornered.detect(img)) == [220, 420]
 
 
+def test_elliptical_outline_grants_fewer_sigmas_against_a_noisy_surround_too():
+    """EllipticalOutlineParams.local_noise_relief (Detector item 28): a smooth green paint disc of 20 px (60 -/+ 10
+    DN on a 60 DN floor, noise 1 DN) inside a 120 px square of colour noise (9 DN per channel) passes the frame's
+    noise test at BlobParams.contrast_noise_k and fails its surround's; its elliptical outline grants the fewer
+    sigmas there as well, and it is found at its centre.  With the relief off it is rejected as ``local_noise``
+    and nothing is found; the noise square alone gives no detection either way."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    P = DetectorParams()
+    off = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
+        P.blob, elliptical=dataclasses.replace(P.blob.elliptical, local_noise_relief=False))))
+    yy, xx = np.mgrid[0:480, 0:640]
+    square = (np.abs(xx - 320) < 60) & (np.abs(yy - 240) < 60)
+    cov = _disc_coverage((320.0, 240.0), 20.0)[..., None]
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        floor = 60.0 + rng.normal(0.0, 1.0, (480, 640, 3)).astype(np.float32)
+        noisy = floor.copy()
+        noisy[square] += rng.normal(0.0, 9.0, (int(square.sum()), 3)).astype(np.float32)
+        paint = np.array([50.0, 70.0, 50.0], np.float32) + (floor - 60.0)      # the paint covers the noise
+        img, plain = (np.clip(np.rint(f), 0, 255).astype(np.uint8)
+                      for f in (noisy * (1.0 - cov) + paint * cov, noisy))
+        (d,) = MarkerDetector().detect(img)         # measured 0.1-0.15 px from (320, 240), semi-major 20.8-21.1 px
+        assert d.color == "green" and math.hypot(d.u_px - 320.0, d.v_px - 240.0) < 0.5, d
+        assert abs(d.radius_px - 21.0) < 1.0, d
+        dets, rejected = off.detect_with_rejections(img)
+        assert dets == [] and rejected.get("local_noise") == 1, (dets, rejected)
+        assert MarkerDetector().detect(plain) == [] and off.detect(plain) == []
+
+
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:
     """A floor (100 DN, noise 2 DN) whose part right of x = 338.2 (0.7 of the disc's radius past its centre) is
     sunlit (+40 DN), with either a soft red lens ghost of 26 px at (320, 240) (the generator's logistic profile,

@@ -216,6 +216,12 @@ class EllipticalOutlineParams:
     (:func:`outline_corner_amplitude`).  So a blob of ``large.min_area_px`` or more whose spread is at most
     ``large.max_radius_spread``, which fills ``large_min_fill`` of its moment ellipse and whose corner amplitude is
     at most ``large_max_corner_amplitude`` needs the same fewer sigmas.
+
+    Item 28: the fewer sigmas were granted only where the contrast fell short of the frame's noise term; a blob
+    that passed it at full sigmas then met the local noise test (``BlobParams.local_noise_margin_px``) at full
+    sigmas too.  A marker in a shadow under heavy noise stands 4 sigmas above the frame's noise and under 4 of its
+    darker surround's (generator paper set 25 image 298: a green disc of 557 px, outline spread 0.05, contrast
+    29.3 against 28.3 and 34.9).  With ``local_noise_relief`` the outline grants them in either test.
     """
 
     outline: OutlineShapeParams = field(default_factory=OutlineShapeParams)  # blobs with an elliptical outline ...
@@ -228,6 +234,10 @@ class EllipticalOutlineParams:
     large_max_corner_amplitude: float = 0.10   # ... and have no corners: outline_corner_amplitude at most this
                                     # (range 0-1; views of a square 0.138-0.142, pixelised ellipses 0.002-0.022;
                                     # 0.11 let a box 91 % over a marker, cut by a line, through at 0.102)
+    local_noise_relief: bool = True   # the fewer sigmas in the local noise test too where the blob passed the
+                                    # frame's noise at BlobParams.contrast_noise_k and fails its surround's (False:
+                                    # only where it failed the frame's, until the thirty-fifth session; Detector
+                                    # item 28: generator sets 0-47, 9 markers found, nothing lost or added)
 
 
 @dataclass(frozen=True)
@@ -2000,6 +2010,13 @@ class MarkerDetector:
                 excl[RY0 - LY0:RY1 - LY0, RX0 - LX0:RX1 - LX0] = near
                 local_noise = local_chroma_noise_dn(sat[LY0:LY1, LX0:LX1], exclude=excl, lag_px=blur_px[0] + 1,
                                                     quantile=bp.local_noise_quantile)
+                if (ep.local_noise_relief and ep.contrast_noise_k < noise_k
+                        and bp.min_sat_contrast <= contrast < noise_k * local_noise
+                        and (outline_is_elliptical() or outline_is_ragged_without_corners())):
+                    # the frame's noise passed at full sigmas, its surround's does not: the outline grants the
+                    # fewer sigmas here as it would have there (the floor below as if granted above)
+                    noise_k = ep.contrast_noise_k
+                    contrast_floor = max(bp.min_sat_contrast, noise_k * noise_per_sigma)
                 if contrast < noise_k * local_noise:      # nan (no surround) passes
                     reject("local_noise")
                     return False
