@@ -1422,7 +1422,8 @@ def test_overlap_rule_never_joins_two_true_markers_seen_from_the_approach():
                                             min_semi_minor_px=params.min_semi_minor_px), (runway, height_m, short_m)
                     assert not _pieces_of_one_marker(found, ellipses=ellipses, scale=params.same_color_scale,
                                                      min_semi_minor_px=params.min_semi_minor_px,
-                                                     thin_scale=params.thin_piece_scale)
+                                                     thin_scale=params.thin_piece_scale,
+                                                     score_margin=params.piece_score_margin)
                     same += sum(a.color == b.color for k, a in enumerate(found) for b in found[k + 1:])
                     checked += len(found) * (len(found) - 1) // 2
                     thin += len(_overlapping(found, ellipses=ellipses, scale=params.scale, min_semi_minor_px=0.0))
@@ -1435,16 +1436,20 @@ def test_pieces_of_one_marker_are_one_detection():
     piece; two markers of one colour as far apart as the layout puts them both stay, and so do two colours.  A thin
     piece (semi-minor under min_semi_minor_px) is dropped only within thin_piece_scale (2) of the larger's ellipse:
     a 1 px sliver of its colour 1.5 radii from a disc goes, one 2.5 radii away stays (where a far flat marker beside
-    a round ghost lies), though same_color_scale would take it."""
+    a round ghost lies), though same_color_scale would take it.  Item 29 (piece_score_margin 0.1): where the
+    smaller scores more than 0.1 above the larger, the larger goes instead; 0.05 above, the smaller still goes."""
     import cv2
 
     from vision.detector import MarkerDetection, _blob_ellipses, _pieces_of_one_marker
 
-    def pieces(blobs, *, colors, thin_scale=2.0):
-        """Which of the detections (by index) with these blobs and colours the rule drops."""
-        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=0.5) for c in colors]
+    def pieces(blobs, *, colors, thin_scale=2.0, scores=None):
+        """Which of the detections (by index) with these blobs, colours and scores (0.5 each by default) the rule
+        drops."""
+        found = [MarkerDetection(color=c, u_px=0.0, v_px=0.0, radius_px=5.0, score=score)
+                 for c, score in zip(colors, scores or (0.5,) * len(colors))]
         ellipses = _blob_ellipses(found, blobs={id(d): b for d, b in zip(found, blobs)})
-        out = _pieces_of_one_marker(found, ellipses=ellipses, scale=3.0, min_semi_minor_px=2.0, thin_scale=thin_scale)
+        out = _pieces_of_one_marker(found, ellipses=ellipses, scale=3.0, min_semi_minor_px=2.0, thin_scale=thin_scale,
+                                    score_margin=0.1)
         return {k for k, d in enumerate(found) if id(d) in out}
 
     disc = np.zeros((200, 320), np.uint8)
@@ -1458,6 +1463,9 @@ def test_pieces_of_one_marker_are_one_detection():
     smaller = min(range(2), key=lambda k: int(parts[k][2].sum()))
     assert pieces(parts, colors=("blue", "blue")) == {smaller}
     assert pieces(parts, colors=("blue", "green")) == set()
+    for lead, dropped in ((0.2, 1 - smaller), (0.05, smaller)):       # the smaller piece scoring ``lead`` more
+        scores = tuple(0.5 + (lead if k == smaller else 0.0) for k in range(2))
+        assert pieces(parts, colors=("blue", "blue"), scores=scores) == {dropped}
     # two blue markers of 20 px, 8 radii apart (the layout's closest on the grid of views is 7.1)
     far = [_ellipse_blob(centre=(60, 100), axes=(20, 20), canvas=(200, 400)),
            _ellipse_blob(centre=(220, 100), axes=(20, 20), canvas=(200, 400))]
@@ -1470,6 +1478,33 @@ def test_pieces_of_one_marker_are_one_detection():
         assert pieces(blobs, colors=("blue", "blue")) == ({1} if dropped else set())
         assert pieces(blobs, colors=("blue", "blue"), thin_scale=3.0) == {1}
         assert pieces(blobs, colors=("blue", "green")) == set()
+
+
+def test_a_marker_near_a_larger_poorer_detection_of_its_colour_is_not_its_piece():
+    """OverlapParams.piece_score_margin (Detector item 29): a dull red disc of 45 px (140 / 95 / 90 DN on a 110 DN
+    floor: it passes as a red detection of score 0.69, as a red lens ghost or a box of the hue does) and a red
+    paint disc of 15 px 100 px from its centre, within 3 of its radii (score 1.0).  The small disc stays, at its
+    centre, and the larger goes as the piece; with the margin at inf (the rule off) the marker goes as the
+    larger's piece."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    P = DetectorParams()
+    off = MarkerDetector(params=dataclasses.replace(P, overlap=dataclasses.replace(P.overlap,
+                                                                                  piece_score_margin=math.inf)))
+    floor = np.array([110.0, 110.0, 110.0], np.float32)
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        img = np.repeat(floor[0] + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32), 3, axis=2)
+        img = _painted(img, floor=floor, paint=(140.0, 95.0, 90.0), cov=_disc_coverage((220.0, 240.0), 45.0)[..., None])
+        img = _painted(img, floor=floor, paint=(200.0, 40.0, 40.0), cov=_disc_coverage((320.0, 240.0), 15.0)[..., None])
+        img = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        dets, rejected = MarkerDetector().detect_with_rejections(img)
+        # measured: one red detection at (320.0, 240.0), semi-major 16.2 px, score 1.0
+        assert [d.color for d in dets] == ["red"] and rejected.get("piece") == 1, (dets, rejected)
+        assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.2 and dets[0].score > 0.9, dets
+        dets, rejected = off.detect_with_rejections(img)
+        assert [(d.color, round(d.u_px)) for d in dets] == [("red", 220)] and rejected.get("piece") == 1, dets
 
 
 def _outline_spread(mask: np.ndarray, smooth_fraction: float | None = None) -> float:

@@ -584,7 +584,14 @@ class OverlapParams:
     55 -> 55 -> 54, no marker lost; the 160 marker-free images and the 72 renderer frames unchanged.  ``scale``
     1.25: 36 -> 31, also no marker lost; 2.0 (the bound for equal sizes): 36 -> 26 but 2 green markers lost, and
     approach 55 -> 52.  ``same_color_scale`` 5: 24 -> 22, but a marker lost on a paper set and one on an approach
-    set."""
+    set.
+
+    Item 29 (thirty-fifth session): the larger of the two is not always the marker.  A red lens ghost of 50-70 px
+    or an occluder box of a marker's hue passes as a detection of its colour and holds a marker within 3 of its
+    radii; the marker, the smaller, went as its piece (generator paper sets 0-29: 8 of the 22 pieces dropped on a
+    marker of their colour went for a larger detection lying on none, and all 8 scored 0.04-0.44 above it).  So a
+    smaller detection that scores ``piece_score_margin`` more than the larger (MarkerDetection.score: the blob's
+    fill and ring contrast) stays and the larger goes as the piece."""
 
     enabled: bool = True
     scale: float = 1.5              # 1-2 (dimensionless): the moment ellipse's axes are scaled by this
@@ -597,6 +604,11 @@ class OverlapParams:
                                     # 0.8-1.6 radii from a marker of their colour (paper sets 9 false detections,
                                     # approach sets 6); at 2.3-2.8 radii of a round false detection (a ghost, a
                                     # low-exposure blob) lay 3 true far markers, which 3 would have dropped
+    piece_score_margin: float = 0.1  # score units, range 0-1 (inf: the larger always stays, as until the thirty-
+                                    # fifth session): a smaller detection scoring this much more than the larger stays
+                                    # instead (item 29; generator sets 0-47: 12 markers found, 12 false detections
+                                    # gone; at 0 one marker more, but 4 smaller pieces 0.01-0.05 above the larger
+                                    # stayed: 3 found centres 1.5-10 px farther off, a marker lost and a detection off it)
 
 
 @dataclass(frozen=True)
@@ -2282,7 +2294,8 @@ class MarkerDetector:
                 count("overlap")
             found = [d for d in found if id(d) not in overlapping]
             pieces = _pieces_of_one_marker(found, ellipses=ellipses, scale=op.same_color_scale,
-                                           min_semi_minor_px=op.min_semi_minor_px, thin_scale=op.thin_piece_scale)
+                                           min_semi_minor_px=op.min_semi_minor_px, thin_scale=op.thin_piece_scale,
+                                           score_margin=op.piece_score_margin)
             for _ in pieces:
                 count("piece")
             found = [d for d in found if id(d) not in pieces]
@@ -2752,13 +2765,14 @@ def _overlapping(found: list[MarkerDetection], *, ellipses: dict[int, tuple], sc
 
 
 def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, tuple], scale: float,
-                          min_semi_minor_px: float, thin_scale: float) -> set[int]:
+                          min_semi_minor_px: float, thin_scale: float, score_margin: float) -> set[int]:
     """ids of the detections in ``found`` that are pieces of a larger detection of their colour
     (:attr:`OverlapParams.same_color_scale`): going down by blob size, one whose centre lies inside the moment
-    ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece; detections with a moment
-    semi-minor axis under ``min_semi_minor_px`` are pieces only as far as ``thin_scale`` of it
-    (:attr:`OverlapParams.thin_piece_scale`), and never the larger one.  ``ellipses``: :func:`_blob_ellipses` of
-    ``found``."""
+    ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece -- unless it scores
+    ``score_margin`` more (:attr:`OverlapParams.piece_score_margin`): then the larger is the piece and the smaller
+    is judged in its turn; detections with a moment semi-minor axis under ``min_semi_minor_px`` are pieces only as
+    far as ``thin_scale`` of it (:attr:`OverlapParams.thin_piece_scale`), and never the larger one.  ``ellipses``:
+    :func:`_blob_ellipses` of ``found``."""
     resolved = sorted((d for d in found if ellipses[id(d)][3] >= min_semi_minor_px),
                       key=lambda d: -ellipses[id(d)][5])
     thin = [d for d in found if ellipses[id(d)][3] < min_semi_minor_px]
@@ -2769,7 +2783,12 @@ def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, t
         for o in resolved[i + 1:]:
             if o.color == d.color and id(o) not in out and _inside_ellipse(ellipses[id(o)], ellipses[id(d)],
                                                                              scale=scale):
+                if o.score > d.score + score_margin:
+                    out.add(id(d))
+                    break
                 out.add(id(o))
+        if id(d) in out:
+            continue
         for o in thin:
             if (o.color == d.color and id(o) not in out and ellipses[id(o)][5] < ellipses[id(d)][5]
                     and _inside_ellipse(ellipses[id(o)], ellipses[id(d)], scale=thin_scale)):
