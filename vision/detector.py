@@ -2769,8 +2769,10 @@ def _pieces_of_one_marker(found: list[MarkerDetection], *, ellipses: dict[int, t
     """ids of the detections in ``found`` that are pieces of a larger detection of their colour
     (:attr:`OverlapParams.same_color_scale`): going down by blob size, one whose centre lies inside the moment
     ellipse, scaled by ``scale``, of a larger one of its colour not itself a piece -- unless it scores
-    ``score_margin`` more (:attr:`OverlapParams.piece_score_margin`): then the larger is the piece and the smaller
-    is judged in its turn; detections with a moment semi-minor axis under ``min_semi_minor_px`` are pieces only as
+    ``score_margin`` more (:attr:`OverlapParams.piece_score_margin`): then the larger is the piece (those it took
+    before, met first by blob size, stay pieces: a ghost's lesser pieces are dropped with it; taking none of them
+    left one of a red ghost's as a false detection on the sets 0-47, nothing else changed) and the smaller is
+    judged in its turn; detections with a moment semi-minor axis under ``min_semi_minor_px`` are pieces only as
     far as ``thin_scale`` of it (:attr:`OverlapParams.thin_piece_scale`), and never the larger one.  ``ellipses``:
     :func:`_blob_ellipses` of ``found``."""
     resolved = sorted((d for d in found if ellipses[id(d)][3] >= min_semi_minor_px),
