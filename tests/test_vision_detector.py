@@ -1490,16 +1490,18 @@ def test_a_marker_near_a_larger_poorer_detection_of_its_colour_is_not_its_piece(
 
     from vision.detector import DetectorParams, MarkerDetector
     P = DetectorParams()
+    on = MarkerDetector()
     off = MarkerDetector(params=dataclasses.replace(P, overlap=dataclasses.replace(P.overlap,
                                                                                   piece_score_margin=math.inf)))
     floor = np.array([110.0, 110.0, 110.0], np.float32)
     for seed in range(3):
         rng = np.random.default_rng(seed)
         img = np.repeat(floor[0] + rng.normal(0.0, 2.0, (480, 640, 1)).astype(np.float32), 3, axis=2)
-        img = _painted(img, floor=floor, paint=(140.0, 95.0, 90.0), cov=_disc_coverage((220.0, 240.0), 45.0)[..., None])
-        img = _painted(img, floor=floor, paint=(200.0, 40.0, 40.0), cov=_disc_coverage((320.0, 240.0), 15.0)[..., None])
+        for paint, centre, radius_px in (((140.0, 95.0, 90.0), (220.0, 240.0), 45.0),
+                                         ((200.0, 40.0, 40.0), (320.0, 240.0), 15.0)):
+            img = _painted(img, floor=floor, paint=paint, cov=_disc_coverage(centre, radius_px)[..., None])
         img = np.clip(np.rint(img), 0, 255).astype(np.uint8)
-        dets, rejected = MarkerDetector().detect_with_rejections(img)
+        dets, rejected = on.detect_with_rejections(img)
         # measured: one red detection at (320.0, 240.0), semi-major 16.2 px, score 1.0
         assert [d.color for d in dets] == ["red"] and rejected.get("piece") == 1, (dets, rejected)
         assert math.hypot(dets[0].u_px - 320.0, dets[0].v_px - 240.0) < 0.2 and dets[0].score > 0.9, dets
@@ -1721,6 +1723,7 @@ def test_elliptical_outline_grants_fewer_sigmas_against_a_noisy_surround_too():
     P = DetectorParams()
     off = MarkerDetector(params=dataclasses.replace(P, blob=dataclasses.replace(
         P.blob, elliptical=dataclasses.replace(P.blob.elliptical, local_noise_relief=False))))
+    on = MarkerDetector()
     yy, xx = np.mgrid[0:480, 0:640]
     square = (np.abs(xx - 320) < 60) & (np.abs(yy - 240) < 60)
     cov = _disc_coverage((320.0, 240.0), 20.0)[..., None]
@@ -1732,12 +1735,12 @@ def test_elliptical_outline_grants_fewer_sigmas_against_a_noisy_surround_too():
         paint = np.array([50.0, 70.0, 50.0], np.float32) + (floor - 60.0)      # the paint covers the noise
         img, plain = (np.clip(np.rint(f), 0, 255).astype(np.uint8)
                       for f in (noisy * (1.0 - cov) + paint * cov, noisy))
-        (d,) = MarkerDetector().detect(img)         # measured 0.1-0.15 px from (320, 240), semi-major 20.8-21.1 px
+        (d,) = on.detect(img)                       # measured 0.12-0.17 px from (320, 240), semi-major 20.7-21.1 px
         assert d.color == "green" and math.hypot(d.u_px - 320.0, d.v_px - 240.0) < 0.5, d
         assert abs(d.radius_px - 21.0) < 1.0, d
         dets, rejected = off.detect_with_rejections(img)
         assert dets == [] and rejected.get("local_noise") == 1, (dets, rejected)
-        assert MarkerDetector().detect(plain) == [] and off.detect(plain) == []
+        assert on.detect(plain) == [] and off.detect(plain) == []
 
 
 def _red_ghost_on_a_shadow_edge(*, seed: int, paint: bool) -> np.ndarray:

@@ -608,7 +608,8 @@ class OverlapParams:
                                     # fifth session): a smaller detection scoring this much more than the larger stays
                                     # instead (item 29; generator sets 0-47: 12 markers found, 12 false detections
                                     # gone; at 0 one marker more, but 4 smaller pieces 0.01-0.05 above the larger
-                                    # stayed: 3 found centres 1.5-10 px farther off, a marker lost and a detection off it)
+                                    # stayed: 3 found centres 1.5-10 px farther off, a marker lost and a false
+                                    # detection added)
 
 
 @dataclass(frozen=True)
