@@ -2072,13 +2072,18 @@ def test_hue_gaps_are_the_hues_between_neighbouring_ranges_wrapping_through_zero
     assert set(np.flatnonzero(gap == 255)) == set(np.flatnonzero(index >= 0))
 
 
-def _veiled_green_disc_alone(*, paint: bool) -> np.ndarray:
+def _veiled_green_disc_alone(*, paint: bool, edge_bumps: float = 0.0, seed: int = 0) -> np.ndarray:
     """:func:`_veiled_green_frame`'s veiled green paint (or nothing) without the red marker: a frame with no colour
-    blob that passes, the glare photographs' case."""
+    blob that passes, the glare photographs' case.  ``edge_bumps``: the disc's radius varies round it by the
+    harmonics 5-9 of the angle, each of that relative amplitude, at phases drawn from ``seed`` (a ragged edge
+    without corners, as a glare lobe's clipping cuts it)."""
     yy, xx = np.mgrid[0:240, 0:320].astype(np.float64)
     albedo = np.full((240, 320, 3), 0.22)
     if paint:
-        albedo[(xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= 18.0 ** 2] = (0.05, 0.30, 0.07)
+        theta = np.arctan2((yy - 110) / 0.75, xx - 210)
+        phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, 5)
+        radius = 18.0 * (1.0 + edge_bumps * sum(np.cos(k * theta + ph) for k, ph in zip(range(5, 10), phases)))
+        albedo[(xx - 210) ** 2 + ((yy - 110) / 0.75) ** 2 <= radius ** 2] = (0.05, 0.30, 0.07)
     veil = 0.3 + 0.6 * np.exp(-(((xx - 250) / 70.0) ** 2 + ((yy - 100) / 60.0) ** 2))
     return _srgb8_with_noise(albedo + veil[..., None])
 
@@ -2098,5 +2103,27 @@ def test_a_photograph_with_nothing_found_is_searched_whole_for_elliptical_paint(
     (d,) = default.detect(_veiled_green_disc_alone(paint=True))
     assert d.color == "green" and d.source == "frame_surround" and math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 2.0
     assert off.detect(_veiled_green_disc_alone(paint=True)) == []
+    empty = _veiled_green_disc_alone(paint=False)
+    assert default.detect(empty) == off.detect(empty) == []
+
+
+def test_a_photograph_with_nothing_found_is_searched_whole_for_ragged_paint_last():
+    """FrameSurroundParams.whole_frame_ragged (Detector item 30): the veiled green disc alone with an edge bulging
+    by 8-10 % over the angle's harmonics 5-9 (no corners; item 25's ragged outline) fails the whole-frame search's
+    elliptical outline; the last pass with ragged outlines finds it, measured 1.4-1.6 px from the disc's centre.
+    With the pass off, nothing; with nothing painted, nothing either way."""
+    import dataclasses
+
+    from vision.detector import DetectorParams, MarkerDetector
+    p = DetectorParams()
+    default = MarkerDetector()
+    off = MarkerDetector(params=dataclasses.replace(p, frame_surround=dataclasses.replace(
+        p.frame_surround, whole_frame_ragged=False)))
+    for amplitude, seed in ((0.08, 0), (0.08, 1), (0.1, 2)):
+        img = _veiled_green_disc_alone(paint=True, edge_bumps=amplitude, seed=seed)
+        (d,) = default.detect(img)
+        assert d.color == "green" and d.source == "frame_surround", d
+        assert math.hypot(d.u_px - 210.5, d.v_px - 110.5) < 2.0, d
+        assert off.detect(img) == []
     empty = _veiled_green_disc_alone(paint=False)
     assert default.detect(empty) == off.detect(empty) == []

@@ -771,6 +771,9 @@ class FrameSurroundParams:
                                     # whole frame, markers found or not)
     whole_frame_if_none_found: bool = True  # with no marker found and no camera model, the whole frame, for blobs
                                     # with an elliptical outline only (False: nothing searched, as before)
+    whole_frame_ragged: bool = True  # ... and for the colours both searches and item 26's box still left missing
+                                    # there, once more with item 25's ragged outlines without corners as well
+                                    # (Detector item 30; False: elliptical only, until the thirty-fifth session)
     downsample: int = 8             # the surround's median is taken on the frame shrunk this many times (range 2-16)
     median_px: int = 15             # ... over this many of its pixels square (odd, range 3-31)
     chroma_noise_k: float = 5.0     # chroma of d at least this many times its robust noise over the frame (on
@@ -2475,6 +2478,7 @@ class MarkerDetector:
         :class:`VeiledPaintParams`, and that alone where ``veiled_only``); blobs centred on one of them are
         skipped."""
         fp, bp = self.params.frame_surround, self.params.blob
+        ep = bp.elliptical
         frame = img
         FH, FW = img.shape[:2]
         k = fp.downsample
@@ -2501,12 +2505,13 @@ class MarkerDetector:
         min_area, max_area = fp.min_area_px, bp.max_area_frac * FW * FH
         out: list[MarkerDetection] = []
 
-        def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection]) -> tuple | None:
+        def best_blob(mask: np.ndarray, *, mass, others: list[MarkerDetection], ragged: bool) -> tuple | None:
             """The blob (x, y, 0/1 pixels, centre (u, v), semi-major) of ``mask`` (the box's pixels) that passes the
             shape tests, is not centred on one of ``others`` and has the largest ``mass(blob, x, y, area, ellipse,
             outline, is_elliptical)`` (its outer contour, found once for every test, and whether that outline is an
             ellipse by FrameSurroundParams.elliptical_outline, computed once where a test asks; None: it does not
-            stand out)."""
+            stand out).  Over a whole frame (none found) only blobs with an elliptical outline, or (``ragged``) a
+            ragged one without corners by item 25's limits (EllipticalOutlineParams.large)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
                 return None
@@ -2542,7 +2547,11 @@ class MarkerDetector:
                     continue
                 is_elliptical = cache(lambda outline=outline, ell=ell, area=area: elliptical_outline(
                     outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline))
-                if none_found and not is_elliptical():
+                if none_found and not is_elliptical() and not (
+                        ragged and area / (math.pi * a * b) >= ep.large_min_fill
+                        and elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area, limits=ep.large)
+                        and outline_corner_amplitude(outline, ellipse=ell, origin=(0, 0))
+                        <= ep.large_max_corner_amplitude):
                     continue
                 blob_mass = mass(blob, bx, by, area, ell, outline, is_elliptical)
                 if blob_mass is not None and blob_mass > best_mass:
@@ -2612,30 +2621,46 @@ class MarkerDetector:
                 return chroma_loc * area
             return mass
 
-        pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=fp.sign_frac)
+        signed_pixels = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr,
+                                      sign_frac=fp.sign_frac)
+        all_pixels = None
+
+        def veiled_pixels() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """The pixels that failed the sign test joined to those that passed it (their hues computed once)."""
+            nonlocal all_pixels
+            if all_pixels is None:
+                signed = np.zeros((h, w), np.uint8)
+                signed[signed_pixels[0], signed_pixels[1]] = 255
+                rest = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=None,
+                                     exclude=signed)
+                all_pixels = tuple(np.concatenate(pair) for pair in zip(signed_pixels, rest))
+            return all_pixels
+
         searches = [] if veiled_only else [(colors, lambda color: stands_out, False)]
         if vp.enabled:
             searches.append((vp.colors, veiled_paint, True))
-        for wanted, mass_of, veiled in searches:
-            todo = [c for c in colors if c in wanted and not any(o.color == c for o in out)
-                    and not (veiled and none_found and c in vp.not_over_whole_frame)]
-            if veiled and todo:
-                # the pixels that failed the sign test join those that passed it (their hues computed once)
-                signed = np.zeros((h, w), np.uint8)
-                signed[pixels[0], pixels[1]] = 255
-                rest = _paint_pixels(d=d, d_max=d_max, d_min=d_min, chroma=chroma, threshold=thr, sign_frac=None,
-                                     exclude=signed)
-                pixels = tuple(np.concatenate(pair) for pair in zip(pixels, rest))
-            for color in todo:
-                best = best_blob(_paint_mask((h, w), pixels, self.thresholds.blob[color]), mass=mass_of(color),
-                                 others=found + out if veiled else found)
-                if best is None:
+
+        def search(*, ragged: bool) -> None:
+            """Each search in turn for the colours of ``colors`` still missing from ``out``; its best blob of each
+            (``ragged``: best_blob's) becomes a frame_surround detection."""
+            for wanted, mass_of, veiled in searches:
+                todo = [c for c in colors if c in wanted and not any(o.color == c for o in out)
+                        and not (veiled and none_found and c in vp.not_over_whole_frame)]
+                if not todo:
                     continue
-                bx, by, blob, centre, a = best
-                u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]], blob=blob,
-                                                 base=0.0, origin=(bx, by), fallback=centre)
-                out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a),
-                                           score=fp.score, t_s=t_s, source="frame_surround"))
+                pixels = veiled_pixels() if veiled else signed_pixels
+                for color in todo:
+                    best = best_blob(_paint_mask((h, w), pixels, self.thresholds.blob[color]), mass=mass_of(color),
+                                     others=found + out if veiled else found, ragged=ragged)
+                    if best is None:
+                        continue
+                    bx, by, blob, centre, a = best
+                    u, v = _coverage_weighted_centre(chroma[by:by + blob.shape[0], bx:bx + blob.shape[1]],
+                                                     blob=blob, base=0.0, origin=(bx, by), fallback=centre)
+                    out.append(MarkerDetection(color=color, u_px=u + bx0, v_px=v + by0, radius_px=float(a),
+                                               score=fp.score, t_s=t_s, source="frame_surround"))
+
+        search(ragged=False)
         # Item 26: the layout puts the markers still missing around those this search found too; where that box
         # differs, the veiled search looks there once more (the box's d is its own: its median surround is taken
         # over the box, so the first search's results stay as they were).  Around markers found the box is the
@@ -2647,6 +2672,8 @@ class MarkerDetector:
                 != (bx0, by0, bx1, by1)):
             out.extend(self._frame_surround_rescue(frame, colors=rest, found=found + out, camera=camera,
                                                    R_cam_to_runway=R_cam_to_runway, t_s=t_s, veiled_only=True))
+        if none_found and fp.whole_frame_ragged and not veiled_only:
+            search(ragged=True)     # item 30: last, so that no blob found above gives way to a ragged one
         return out
 
     @staticmethod
