@@ -1062,6 +1062,18 @@ def elliptical_outline(outline: np.ndarray, *, ellipse: tuple[float, float, floa
         outline, ellipse=ellipse, origin=origin, smooth_fraction=limits.smooth_fraction) <= limits.max_radius_spread
 
 
+def ragged_outline_without_corners(outline: np.ndarray, *, ellipse: tuple[float, float, float, float, float],
+                                   origin: tuple[int, int], area_px: float, params: "EllipticalOutlineParams"
+                                   ) -> bool:
+    """Item 25's outline: a blob of ``area_px`` pixels that fills ``params.large_min_fill`` of its moment ellipse
+    (``ellipse``, as :func:`elliptical_outline` takes it), whose outline is within ``params.large``'s spread of it
+    and has no corners (:func:`outline_corner_amplitude` at most ``params.large_max_corner_amplitude``)."""
+    _, _, a, b, _ = ellipse
+    return (area_px / (math.pi * a * b) >= params.large_min_fill
+            and elliptical_outline(outline, ellipse=ellipse, origin=origin, area_px=area_px, limits=params.large)
+            and outline_corner_amplitude(outline, ellipse=ellipse, origin=origin) <= params.large_max_corner_amplitude)
+
+
 def _outer_contour(blob: np.ndarray) -> np.ndarray:
     """The longest outer contour of a 0/1 blob (its own outline, in the blob's coordinates)."""
     return max(cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0], key=len)
@@ -1990,10 +2002,7 @@ class MarkerDetector:
 
             def outline_is_ragged_without_corners() -> bool:
                 """Item 25: a large blob that fills its moment ellipse, its outline ragged but with no corners."""
-                return (fill >= ep.large_min_fill
-                        and elliptical_outline(cnt, ellipse=ell, origin=(bx, by), area_px=area, limits=ep.large)
-                        and outline_corner_amplitude(cnt, ellipse=ell, origin=(bx, by))
-                        <= ep.large_max_corner_amplitude)
+                return ragged_outline_without_corners(cnt, ellipse=ell, origin=(bx, by), area_px=area, params=ep)
 
             if (bp.min_sat_contrast <= contrast < noise_k * noise_per_sigma and ep.contrast_noise_k < noise_k
                     and (outline_is_elliptical() or outline_is_ragged_without_corners())):
@@ -2478,7 +2487,6 @@ class MarkerDetector:
         :class:`VeiledPaintParams`, and that alone where ``veiled_only``); blobs centred on one of them are
         skipped."""
         fp, bp = self.params.frame_surround, self.params.blob
-        ep = bp.elliptical
         frame = img
         FH, FW = img.shape[:2]
         k = fp.downsample
@@ -2511,7 +2519,7 @@ class MarkerDetector:
             outline, is_elliptical)`` (its outer contour, found once for every test, and whether that outline is an
             ellipse by FrameSurroundParams.elliptical_outline, computed once where a test asks; None: it does not
             stand out).  Over a whole frame (none found) only blobs with an elliptical outline, or (``ragged``) a
-            ragged one without corners by item 25's limits (EllipticalOutlineParams.large)."""
+            ragged one without corners (:func:`ragged_outline_without_corners`)."""
             box = _crop_around(mask, pad_px=1)
             if box is None:
                 return None
@@ -2547,11 +2555,8 @@ class MarkerDetector:
                     continue
                 is_elliptical = cache(lambda outline=outline, ell=ell, area=area: elliptical_outline(
                     outline, ellipse=ell, origin=(0, 0), area_px=area, limits=fp.elliptical_outline))
-                if none_found and not is_elliptical() and not (
-                        ragged and area / (math.pi * a * b) >= ep.large_min_fill
-                        and elliptical_outline(outline, ellipse=ell, origin=(0, 0), area_px=area, limits=ep.large)
-                        and outline_corner_amplitude(outline, ellipse=ell, origin=(0, 0))
-                        <= ep.large_max_corner_amplitude):
+                if none_found and not is_elliptical() and not (ragged and ragged_outline_without_corners(
+                        outline, ellipse=ell, origin=(0, 0), area_px=area, params=bp.elliptical)):
                     continue
                 blob_mass = mass(blob, bx, by, area, ell, outline, is_elliptical)
                 if blob_mass is not None and blob_mass > best_mass:
